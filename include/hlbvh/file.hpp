@@ -1,0 +1,20 @@
+// The binary file format of a whole BVH (docs/FORMAT.md).
+#pragma once
+
+#include <string>
+
+#include "hlbvh/bvh.hpp"
+
+namespace hlbvh {
+
+inline constexpr char kFileMagic[8] = {'H', 'L', 'B', 'V', 'H', 'B', 'I', 'N'};
+inline constexpr unsigned kFileVersion = 1;
+
+/// Writes header, nodes and primitive order. Throws Error when the file cannot be written.
+void save_bvh(const Bvh& bvh, const std::string& path);
+
+/// Reads a file written by save_bvh. Throws InvalidInput for a file that is not such a file,
+/// has another version, or is truncated. Statistics are not stored.
+[[nodiscard]] Bvh load_bvh(const std::string& path);
+
+}  // namespace hlbvh

@@ -1,0 +1,48 @@
+// Build options: one plain struct with documented defaults, plus named presets.
+#pragma once
+
+#include <string>
+
+namespace hlbvh {
+
+/// Which hardware runs the build.
+enum class Backend {
+  cpu,   ///< oneTBB threads on the host
+  cuda,  ///< an NVIDIA GPU (only when the library was built with CUDA and a device is present)
+  automatic,  ///< the GPU when one is present, else the CPU
+};
+
+/// Options of the HLBVH build. `check_options` rejects every value that cannot be honoured.
+struct Options {
+  /// Bits of the Morton code: 30 (10 per axis) or 63 (21 per axis). 63 helps scenes whose
+  /// primitives collide in 30-bit cells (see `BuildStats::morton_collision_rate`).
+  int morton_bits = 30;
+  /// Top Morton bits that define a cluster (the seed's 15). 0 puts every primitive in one cluster
+  /// (a pure spatial-median build); `morton_bits` makes every distinct code its own cluster.
+  int cluster_bits = 15;
+  /// Bins per axis of the binned-SAH top level over the clusters, 2 to 64.
+  int sah_bins = 16;
+  /// Largest number of primitives in one leaf, 1 to 1024. Leaves are chosen by SAH below it.
+  int max_leaf_size = 8;
+  /// SAH cost of visiting an inner node and of intersecting one primitive. They steer the
+  /// choice of leaves and the top-level splits; `sah_cost()` of the result always uses 1 and 1.
+  float traversal_cost = 1.0f;
+  float intersection_cost = 1.0f;
+  /// Worker threads for the CPU backend; 0 means all cores.
+  int threads = 0;
+  Backend backend = Backend::cpu;
+};
+
+/// Named trade-offs between build speed and tree quality.
+enum class Preset { fast, balanced, quality };
+
+/// The options of a preset. `balanced` equals a default-constructed `Options`.
+[[nodiscard]] Options preset_options(Preset preset);
+
+/// Parses "fast", "balanced" or "quality"; throws InvalidOption otherwise.
+[[nodiscard]] Preset parse_preset(const std::string& name);
+
+/// Throws InvalidOption naming the first field whose value cannot be honoured.
+void check_options(const Options& options);
+
+}  // namespace hlbvh

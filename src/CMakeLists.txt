@@ -1,0 +1,38 @@
+# Floating point must give the same bits on every backend: no contraction into FMA on the host.
+set(HLBVH_STRICT_FP -ffp-contract=off)
+
+add_library(hlbvh
+  options.cpp
+  backend/cpu/cpu_build.cpp
+  reference/sweep_builder.cpp
+  bvh/validate.cpp
+  bvh/sah_cost.cpp
+  bvh/tree_shape.cpp
+  bvh/file_format.cpp
+)
+add_library(hlbvh::hlbvh ALIAS hlbvh)
+target_include_directories(hlbvh
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(hlbvh PUBLIC TBB::tbb)
+target_compile_options(hlbvh PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${HLBVH_STRICT_FP} -Wall -Wextra>)
+
+if(HLBVH_HAVE_CUDA)
+  add_library(hlbvh_cuda STATIC backend/cuda/cuda_build.cu)
+  target_include_directories(hlbvh_cuda
+    PUBLIC ${PROJECT_SOURCE_DIR}/include
+    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  # --fmad=false: the device must round exactly like the host, for byte-identical trees.
+  target_compile_options(hlbvh_cuda PRIVATE
+    $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda --expt-relaxed-constexpr --fmad=false>)
+  set_target_properties(hlbvh_cuda PROPERTIES POSITION_INDEPENDENT_CODE ON CUDA_SEPARABLE_COMPILATION OFF)
+  target_link_libraries(hlbvh_cuda PUBLIC CUDA::cudart_static)
+  target_link_libraries(hlbvh PRIVATE hlbvh_cuda)
+  target_compile_definitions(hlbvh PRIVATE HLBVH_WITH_CUDA=1)
+endif()
+
+# Mesh files through assimp; the CLI, tests and benchmarks use it, the core library does not.
+find_package(assimp REQUIRED)
+add_library(hlbvh_io io/mesh_loader.cpp)
+target_link_libraries(hlbvh_io PUBLIC hlbvh PRIVATE assimp::assimp)
+target_compile_options(hlbvh_io PRIVATE -Wall -Wextra)

@@ -1,0 +1,143 @@
+// The CPU backend: the few parallel primitives the pipeline stages are written against, on oneTBB.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <cstring>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_scan.h>
+#include <tbb/partitioner.h>
+
+#include "backend/cpu/memory.hpp"
+#include "backend/cpu/radix_sort.hpp"
+#include "core/emit.hpp"
+
+namespace hlbvh::cpu {
+
+class Backend {
+ public:
+  template <class T>
+  using Buffer = cpu::Buffer<T>;
+
+  /// Clusters per work item when the top level bins large tasks (local bins, then one merge).
+  static constexpr std::uint32_t kTopChunk = 256;
+  static constexpr const char* kName = "cpu";
+
+  template <class T>
+  [[nodiscard]] Buffer<T> alloc(std::size_t n) {
+    return Buffer<T>(n, &memory_);
+  }
+
+  /// Runs f(i) for i in [0, n). Small ranges run inline: the deep levels of a build are tiny.
+  template <class F>
+  void for_each(std::uint32_t n, F f) {
+    if (n <= kSerialBelow) {
+      for (std::uint32_t i = 0; i < n; ++i) f(i);
+      return;
+    }
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 256), [&](const auto& r) {
+      for (std::uint32_t i = r.begin(); i != r.end(); ++i) f(i);
+    });
+  }
+
+  /// Reduction of map(i) with an associative, commutative op whose result is order-independent
+  /// (min, max, integer sums): the same on any thread count.
+  template <class T, class Map, class Op>
+  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op) {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, n, 4096), identity,
+        [&](const auto& r, T acc) {
+          for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc = op(acc, map(i));
+          return acc;
+        },
+        op);
+  }
+
+  /// out[i] = sum of in[0..i); returns the total. `in` and `out` must not overlap.
+  std::uint32_t exclusive_scan(const std::uint32_t* in, std::uint32_t* out, std::uint32_t n) {
+    if (n <= 16384) {
+      std::uint32_t s = 0;
+      for (std::uint32_t i = 0; i < n; ++i) {
+        out[i] = s;
+        s += in[i];
+      }
+      return s;
+    }
+    return tbb::parallel_scan(
+        tbb::blocked_range<std::uint32_t>(0, n, 8192), 0u,
+        [&](const auto& r, std::uint32_t sum, bool final) {
+          for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+            if (final) out[i] = sum;
+            sum += in[i];
+          }
+          return sum;
+        },
+        [](std::uint32_t a, std::uint32_t b) { return a + b; });
+  }
+
+  /// Sorts (keys, vals) by the low `end_bit` bits of the keys, stably.
+  template <class Key>
+  void sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit) {
+    radix_sort_pairs(keys, vals, n, end_bit, &memory_);
+  }
+
+  /// The work-queue push: f(i) returns what task i emits; the emitted tasks are appended to
+  /// `out`. Each chunk of tasks gathers its output locally (the thread-local prefix) and takes
+  /// its place in the queue with one atomic, the CPU form of the seed's per-warp atomic.
+  /// The order of the queue depends on timing; nothing downstream depends on that order.
+  template <class Task, int K, class F>
+  std::uint32_t push_queue(std::uint32_t n, F f, Task* out) {
+    std::atomic<std::uint32_t> tail{0};
+    auto run = [&](std::uint32_t b, std::uint32_t e) {
+      Task local[K * kQueueChunk];
+      std::uint32_t c = 0;
+      for (std::uint32_t i = b; i < e; ++i) {
+        const core::Emit<Task, K> em = f(i);
+        for (std::uint32_t j = 0; j < em.count; ++j) local[c++] = em.items[j];
+      }
+      const std::uint32_t base = tail.fetch_add(c, std::memory_order_relaxed);
+      std::memcpy(static_cast<void*>(out + base), local, c * sizeof(Task));
+    };
+    if (n <= kQueueChunk) {
+      run(0, n);
+    } else {
+      tbb::parallel_for(
+          tbb::blocked_range<std::uint32_t>(0, n, kQueueChunk),
+          [&](const auto& r) { run(r.begin(), r.end()); }, tbb::simple_partitioner());
+    }
+    return tail.load();
+  }
+
+  template <class T>
+  [[nodiscard]] T read(const T* p) {
+    return *p;
+  }
+  template <class T>
+  void write(T* p, const T& v) {
+    *p = v;
+  }
+  template <class T>
+  void fill(T* p, std::size_t n, const T& v) {
+    for_each(static_cast<std::uint32_t>(n), [=](std::uint32_t i) { p[i] = v; });
+  }
+  /// Copies device data to the host; on the CPU a plain copy.
+  template <class T>
+  void download(T* host_dst, const T* src, std::size_t n) {
+    if (n) std::memcpy(static_cast<void*>(host_dst), src, n * sizeof(T));
+  }
+  void synchronize() {}
+
+  [[nodiscard]] std::size_t peak_bytes() const { return memory_.peak; }
+  MemoryCounter& memory() { return memory_; }
+
+ private:
+  static constexpr std::uint32_t kSerialBelow = 512;
+  static constexpr std::uint32_t kQueueChunk = 256;
+  MemoryCounter memory_;
+};
+
+}  // namespace hlbvh::cpu

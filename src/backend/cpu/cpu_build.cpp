@@ -1,0 +1,74 @@
+// The public HLBVH entry points on the CPU backend (and the dispatch to CUDA when asked for).
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include <tbb/task_arena.h>
+
+#include "backend/cpu/cpu_backend.hpp"
+#include "hlbvh/build.hpp"
+#include "hlbvh/errors.hpp"
+#include "pipeline/run_pipeline.hpp"
+#include "pipeline/build_params.hpp"
+#if HLBVH_WITH_CUDA
+#include "backend/cuda/cuda_entry.hpp"
+#endif
+
+namespace hlbvh {
+
+namespace {
+
+template <class Key, class Src>
+Bvh build_on_cpu(const Src& src, const Options& options) {
+  cpu::Backend be;
+  pipeline::BuildState<cpu::Backend, Key> state;
+  const pipeline::PipelineOutcome r = pipeline::run_pipeline(be, src, pipeline::build_params(options), state);
+  if (r.bad_index_primitive != core::kInvalid) pipeline::throw_index_error(src, r.bad_index_primitive);
+
+  Bvh bvh;
+  bvh.max_leaf_size = static_cast<std::uint32_t>(options.max_leaf_size);
+  bvh.input_primitives = src.count;
+  if (r.valid > 0) {
+    bvh.nodes.resize(state.out_node_count);
+    bvh.prim_order.resize(r.valid);
+    be.download(bvh.nodes.data(), state.out_nodes.data(), state.out_node_count);
+    be.download(bvh.prim_order.data(), state.out_prims.data(), r.valid);
+  }
+  pipeline::fill_stats(bvh.stats, r, src.count, "cpu", be.peak_bytes() + pipeline::output_bytes(bvh));
+  return bvh;
+}
+
+template <class Src>
+Bvh build_any(const Src& src, const Options& options) {
+  check_options(options);
+  if (options.backend == Backend::cuda || (options.backend == Backend::automatic && cuda_available())) {
+#if HLBVH_WITH_CUDA
+    return cuda::build_from_host(src, options);
+#else
+    throw InvalidOption("backend cuda: this library was built without the CUDA backend");
+#endif
+  }
+  auto run = [&] {
+    return options.morton_bits == 63 ? build_on_cpu<std::uint64_t>(src, options)
+                                     : build_on_cpu<std::uint32_t>(src, options);
+  };
+  if (options.threads == 0) return run();
+  tbb::task_arena arena(options.threads);
+  return arena.execute(run);
+}
+
+}  // namespace
+
+Bvh build(const TriangleMeshView& mesh, const Options& options) {
+  return build_any(pipeline::triangle_source(mesh), options);
+}
+
+Bvh build_boxes(const BoxesView& boxes, const Options& options) {
+  return build_any(pipeline::box_source(boxes), options);
+}
+
+#if !HLBVH_WITH_CUDA
+bool cuda_available() { return false; }
+#endif
+
+}  // namespace hlbvh

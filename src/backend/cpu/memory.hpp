@@ -1,0 +1,69 @@
+// Host buffers for the CPU backend, counted so a build can report its peak working memory.
+#pragma once
+
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+#include <string>
+#include <utility>
+
+#include "hlbvh/errors.hpp"
+
+namespace hlbvh::cpu {
+
+/// Bytes held now and at most, over one build.
+struct MemoryCounter {
+  std::size_t current = 0;
+  std::size_t peak = 0;
+  void add(std::size_t b) {
+    current += b;
+    if (current > peak) peak = current;
+  }
+  void sub(std::size_t b) { current -= b; }
+};
+
+/// An uninitialised array of trivially copyable T (the pipeline writes before it reads).
+template <class T>
+class Buffer {
+ public:
+  Buffer() = default;
+  Buffer(std::size_t n, MemoryCounter* counter) : n_(n), counter_(counter) {
+    if (n == 0) return;
+    if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw OutOfMemory("allocation size overflows");
+    p_ = static_cast<T*>(std::malloc(n * sizeof(T)));
+    if (!p_) throw OutOfMemory("out of host memory allocating " + std::to_string(n * sizeof(T)) + " bytes");
+    counter_->add(n * sizeof(T));
+  }
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  Buffer(Buffer&& o) noexcept { swap(o); }
+  Buffer& operator=(Buffer&& o) noexcept {
+    Buffer tmp(std::move(o));
+    swap(tmp);
+    return *this;
+  }
+  ~Buffer() { reset(); }
+
+  void reset() {
+    if (p_) {
+      std::free(p_);
+      counter_->sub(n_ * sizeof(T));
+    }
+    p_ = nullptr;
+    n_ = 0;
+  }
+  void swap(Buffer& o) noexcept {
+    std::swap(p_, o.p_);
+    std::swap(n_, o.n_);
+    std::swap(counter_, o.counter_);
+  }
+  [[nodiscard]] T* data() const { return p_; }
+  [[nodiscard]] std::size_t size() const { return n_; }
+
+ private:
+  T* p_ = nullptr;
+  std::size_t n_ = 0;
+  MemoryCounter* counter_ = nullptr;
+};
+
+}  // namespace hlbvh::cpu

@@ -1,0 +1,48 @@
+// Bit tricks shared by host and device.
+#pragma once
+
+#include <cstdint>
+
+#include "hlbvh/config.hpp"
+
+namespace hlbvh::core {
+
+/// Index of the highest set bit; x must be non-zero.
+HLBVH_HD inline int highest_bit(std::uint32_t x) {
+#if HLBVH_DEVICE_CODE
+  return 31 - __clz(x);
+#else
+  return 31 - __builtin_clz(x);
+#endif
+}
+HLBVH_HD inline int highest_bit(std::uint64_t x) {
+#if HLBVH_DEVICE_CODE
+  return 63 - __clzll(static_cast<long long>(x));
+#else
+  return 63 - __builtin_clzll(x);
+#endif
+}
+
+/// Order-preserving map of floats to unsigned integers: a < b exactly when key(a) < key(b)
+/// (for non-NaN floats with -0 canonicalised). Lets box bounds be merged with integer atomics.
+HLBVH_HD inline std::uint32_t float_to_key(float f) {
+#if HLBVH_DEVICE_CODE
+  const std::uint32_t u = __float_as_uint(f);
+#else
+  std::uint32_t u;
+  __builtin_memcpy(&u, &f, 4);
+#endif
+  return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
+HLBVH_HD inline float key_to_float(std::uint32_t k) {
+  const std::uint32_t u = (k & 0x80000000u) ? (k & 0x7fffffffu) : ~k;
+#if HLBVH_DEVICE_CODE
+  return __uint_as_float(u);
+#else
+  float f;
+  __builtin_memcpy(&f, &u, 4);
+  return f;
+#endif
+}
+
+}  // namespace hlbvh::core

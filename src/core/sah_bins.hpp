@@ -1,0 +1,99 @@
+// Binned SAH (Wald 2007): primitives or clusters fall into bins by centroid along each axis, and
+// the cost is evaluated at every bin boundary.
+#pragma once
+
+#include <cstdint>
+
+#include "core/aabb.hpp"
+
+namespace hlbvh::core {
+
+inline constexpr int kMaxBins = 64;
+
+struct Bin {
+  Aabb box;             // union of the boxes binned here
+  Aabb cbox;            // union of their centroids
+  std::uint32_t count;  // weight: primitives of the binned items
+};
+
+HLBVH_HD inline Bin empty_bin() { return {empty_box(), empty_box(), 0u}; }
+
+HLBVH_HD inline void bin_add(Bin& b, const Aabb& box, const Vec3& c, std::uint32_t weight) {
+  b.box = merge(b.box, box);
+  b.cbox = merge(b.cbox, c);
+  b.count += weight;
+}
+
+HLBVH_HD inline void bin_merge(Bin& a, const Bin& b) {
+  a.box = merge(a.box, b.box);
+  a.cbox = merge(a.cbox, b.cbox);
+  a.count += b.count;
+}
+
+/// Maps centroids to bins along the three axes of a task's centroid bounds.
+struct BinFrame {
+  Vec3 half_lo;
+  Vec3 inv_half;  // 0 on an axis where all centroids are equal
+  int bins;
+};
+
+HLBVH_HD inline float inverse_half_or_zero(float h) {
+  if (!(h > 0.0f)) return 0.0f;
+  const float inv = 1.0f / h;
+  return inv <= 3e38f ? inv : 3e38f;
+}
+
+HLBVH_HD inline BinFrame make_bin_frame(const Aabb& cbounds, int bins) {
+  const Vec3 h = half_extent(cbounds.lo, cbounds.hi);
+  return {{cbounds.lo.x * 0.5f, cbounds.lo.y * 0.5f, cbounds.lo.z * 0.5f},
+          {inverse_half_or_zero(h.x), inverse_half_or_zero(h.y), inverse_half_or_zero(h.z)},
+          bins};
+}
+
+HLBVH_HD inline int bin_index(const BinFrame& f, const Vec3& c, int axis) {
+  const float t = (get(c, axis) * 0.5f - get(f.half_lo, axis)) * get(f.inv_half, axis);
+  const float q = t * static_cast<float>(f.bins);
+  if (!(q > 0.0f)) return 0;
+  if (q >= static_cast<float>(f.bins - 1)) return f.bins - 1;
+  return static_cast<int>(q);
+}
+
+/// The best boundary: left child = bins [0, bin], right child = bins (bin, bins).
+struct BinSplit {
+  int axis;
+  int bin;
+  float cost;  // count_l * area_l + count_r * area_r
+  bool valid;  // false when no boundary leaves both sides non-empty
+};
+
+/// `bins` holds 3 * f.bins entries, axis-major. Ties go to the lower axis, then the lower bin,
+/// so the choice is the same on every backend.
+HLBVH_HD inline BinSplit best_bin_split(const Bin* bins, int nbins, AreaScale s) {
+  BinSplit best{0, 0, 0.0f, false};
+  float right_area[kMaxBins];
+  std::uint32_t right_count[kMaxBins];
+  for (int axis = 0; axis < 3; ++axis) {
+    const Bin* b = bins + axis * nbins;
+    Aabb acc = empty_box();
+    std::uint32_t cnt = 0;
+    for (int i = nbins - 1; i > 0; --i) {
+      acc = merge(acc, b[i].box);
+      cnt += b[i].count;
+      right_area[i] = half_area(acc, s);
+      right_count[i] = cnt;
+    }
+    acc = empty_box();
+    cnt = 0;
+    for (int i = 0; i < nbins - 1; ++i) {
+      acc = merge(acc, b[i].box);
+      cnt += b[i].count;
+      if (cnt == 0 || right_count[i + 1] == 0) continue;
+      const float cost = static_cast<float>(cnt) * half_area(acc, s) +
+                         static_cast<float>(right_count[i + 1]) * right_area[i + 1];
+      if (!best.valid || cost < best.cost) best = {axis, i, cost, true};
+    }
+  }
+  return best;
+}
+
+}  // namespace hlbvh::core

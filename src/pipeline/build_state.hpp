@@ -1,0 +1,77 @@
+// Everything a build keeps between stages, in the backend's memory.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/aabb.hpp"
+#include "core/sah_bins.hpp"
+#include "core/subtree.hpp"
+#include "hlbvh/node.hpp"
+
+namespace hlbvh::pipeline {
+
+/// Parameters every stage may read, fixed before the build starts.
+struct BuildParams {
+  int morton_bits;
+  int cluster_bits;
+  int sah_bins;
+  core::CostModel cost;
+};
+
+template <class B, class Key>
+struct BuildState {
+  template <class T>
+  using Buf = typename B::template Buffer<T>;
+
+  BuildParams params{};
+
+  // prepare: valid primitives, compacted; `orig` maps them to input indices (empty: identity)
+  std::uint32_t input_count = 0;
+  std::uint32_t n = 0;
+  Buf<core::Aabb> boxes;
+  Buf<std::uint32_t> orig;
+  core::Aabb scene{};
+  core::Aabb centroid_bounds{};
+  core::AreaScale area_scale{1.0f};
+
+  // morton + sort: codes in sorted order, the compact index and box of each sorted slot
+  Buf<Key> codes;
+  Buf<std::uint32_t> sorted;
+  Buf<core::Aabb> sorted_boxes;
+  std::uint32_t equal_neighbours = 0;
+
+  // clusters: cluster c holds sorted slots [cluster_begin[c], cluster_begin[c + 1])
+  std::uint32_t num_clusters = 0;
+  Buf<std::uint32_t> cluster_begin;
+
+  // nodes: bottom inner nodes are [0, n - 1), top inner nodes [top_base, top_base + C - 1)
+  std::uint32_t top_base = 0;
+  std::uint32_t node_capacity = 0;
+  Buf<std::uint32_t> children;   // two references per inner node (core/refs.hpp)
+  Buf<core::Aabb> node_box;
+  Buf<core::Subtree> node_sub;
+  Buf<std::uint8_t> small_root;  // 1 for the root of a top-level subtree finished in one thread
+  Buf<std::uint32_t> leaf_count; // by first sorted slot of a leaf
+  Buf<std::uint32_t> external;   // cluster roots [0, C), then the tree root at C
+
+  // the inner nodes of each level, bottom level (by depth below a cluster root) and top level
+  Buf<std::uint32_t> bottom_levels;
+  std::vector<std::uint32_t> bottom_level_offsets;
+  Buf<std::uint32_t> top_levels;
+  std::vector<std::uint32_t> top_level_offsets;
+
+  // cluster boxes and subtrees, inputs of the top level
+  Buf<core::Aabb> cluster_box;
+  Buf<std::uint32_t> cluster_prims;
+
+  // finalize
+  std::uint32_t root = 0;
+  Buf<std::uint32_t> node_dfs;
+  Buf<std::uint32_t> node_offset;
+  Buf<Node> out_nodes;
+  Buf<std::uint32_t> out_prims;
+  std::uint32_t out_node_count = 0;
+};
+
+}  // namespace hlbvh::pipeline

@@ -1,0 +1,100 @@
+// Stage 5, emit bottom: per cluster, a spatial-median hierarchy over the remaining Morton bits,
+// breadth-first through work queues. A task (slot, begin, end) finds its split by one binary
+// search and pushes its two children to the next queue; a single primitive, or a run of equal
+// codes that fits in a leaf, becomes a leaf. Equal codes that do not fit are split by count.
+#pragma once
+
+#include <utility>
+
+#include "core/emit.hpp"
+#include "core/refs.hpp"
+#include "core/split_search.hpp"
+#include "pipeline/build_state.hpp"
+
+namespace hlbvh::pipeline {
+
+struct BottomTask {
+  std::uint32_t slot;  // where the reference to this node goes (core/refs.hpp)
+  std::uint32_t begin;
+  std::uint32_t end;
+};
+
+template <class B, class Key>
+void allocate_nodes(B& be, BuildState<B, Key>& s) {
+  const std::uint32_t n = s.n, c = s.num_clusters;
+  s.top_base = n - 1;
+  s.node_capacity = (n - 1) + (c - 1);
+  s.children = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(s.node_capacity));
+  s.node_box = be.template alloc<core::Aabb>(s.node_capacity);
+  s.node_sub = be.template alloc<core::Subtree>(s.node_capacity);
+  s.small_root = be.template alloc<std::uint8_t>(s.node_capacity);
+  be.fill(s.small_root.data(), s.node_capacity, std::uint8_t{0});
+  s.leaf_count = be.template alloc<std::uint32_t>(n);
+  s.external = be.template alloc<std::uint32_t>(c + 1);
+}
+
+template <class B, class Key>
+void emit_bottom(B& be, BuildState<B, Key>& s) {
+  allocate_nodes(be, s);
+  const std::uint32_t n = s.n;
+  auto queue_a = be.template alloc<BottomTask>(n);
+  auto queue_b = be.template alloc<BottomTask>(n);
+  s.bottom_levels = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(n));
+  s.bottom_level_offsets.assign(1, 0u);
+
+  // Step: the first queue holds one task per cluster, writing into the cluster's root slot.
+  BottomTask* cur = queue_a.data();
+  BottomTask* next = queue_b.data();
+  const std::uint32_t* cb = s.cluster_begin.data();
+  be.for_each(s.num_clusters, [=] HLBVH_LAMBDA(std::uint32_t c) {
+    cur[c] = BottomTask{core::external_slot(c), cb[c], cb[c + 1]};
+  });
+
+  const Key* codes = s.codes.data();
+  std::uint32_t* children = s.children.data();
+  std::uint32_t* external = s.external.data();
+  std::uint32_t* leaf_count = s.leaf_count.data();
+  std::uint32_t* levels = s.bottom_levels.data();
+  const std::uint32_t max_leaf = s.params.cost.max_leaf_size;
+
+  // Step: one queue launch per level until no task is left.
+  std::uint32_t count = s.num_clusters;
+  while (count > 0) {
+    const std::uint32_t level_base = s.bottom_level_offsets.back();
+    std::uint32_t* level = levels + level_base;
+    const BottomTask* in = cur;
+    const std::uint32_t tasks = count;
+    count = be.template push_queue<BottomTask, 2>(
+        count,
+        [=] HLBVH_LAMBDA(std::uint32_t i) {
+          core::Emit<BottomTask, 2> out;
+          const BottomTask t = in[i];
+          const std::uint32_t size = t.end - t.begin;
+          std::uint32_t split = 0;
+          if (size > 1) {
+            const core::SplitChoice sc = core::choose_bit_split(codes, t.begin, t.end);
+            if (sc.found)
+              split = sc.split;
+            else if (size > max_leaf)
+              split = t.begin + size / 2;  // equal codes: split by count
+          }
+          if (split == 0) {
+            leaf_count[t.begin] = size;
+            core::store_ref(t.slot, core::leaf_ref(t.begin), children, external);
+            level[i] = core::kInvalid;
+            return out;
+          }
+          const std::uint32_t id = split - 1;
+          core::store_ref(t.slot, id, children, external);
+          level[i] = id;
+          out.push(BottomTask{core::child_slot(id, 0), t.begin, split});
+          out.push(BottomTask{core::child_slot(id, 1), split, t.end});
+          return out;
+        },
+        next);
+    s.bottom_level_offsets.push_back(level_base + tasks);
+    std::swap(cur, next);
+  }
+}
+
+}  // namespace hlbvh::pipeline

@@ -1,0 +1,274 @@
+// Stage 6, emit top: binned SAH (Wald 2007) over the cluster boxes, breadth-first through work
+// queues. Per level: small tasks finish in one thread; large tasks are cut into chunks of
+// clusters that bin with integer atomics into per-task bins (min/max of order-preserving float
+// keys and integer counts, so the bins are the same whatever the timing), the best boundary is
+// chosen, the clusters are partitioned stably, and the children are pushed to the next queue.
+// A node is numbered by its split position among the clusters, so numbering needs no atomics.
+#pragma once
+
+#include <utility>
+
+#include "core/atomics.hpp"
+#include "core/bits.hpp"
+#include "core/emit.hpp"
+#include "core/sah_bins.hpp"
+#include "pipeline/bounds.hpp"
+#include "pipeline/build_state.hpp"
+#include "pipeline/top_small.hpp"
+
+namespace hlbvh::pipeline {
+
+/// A bin in a form that integer atomics can merge.
+struct AtomicBin {
+  std::uint32_t count;
+  std::uint32_t lo[3], hi[3];    // box, as order-preserving keys
+  std::uint32_t clo[3], chi[3];  // centroid bounds, as keys
+};
+
+HLBVH_HD inline AtomicBin empty_atomic_bin() {
+  return {0u, {~0u, ~0u, ~0u}, {0u, 0u, 0u}, {~0u, ~0u, ~0u}, {0u, 0u, 0u}};
+}
+
+HLBVH_HD inline void atomic_merge(AtomicBin* dst, const core::Bin& b) {
+  if (b.count == 0) return;
+  core::atomic_add(&dst->count, b.count);
+  const float lo[3] = {b.box.lo.x, b.box.lo.y, b.box.lo.z}, hi[3] = {b.box.hi.x, b.box.hi.y, b.box.hi.z};
+  const float clo[3] = {b.cbox.lo.x, b.cbox.lo.y, b.cbox.lo.z}, chi[3] = {b.cbox.hi.x, b.cbox.hi.y, b.cbox.hi.z};
+  for (int a = 0; a < 3; ++a) {
+    core::atomic_min(&dst->lo[a], core::float_to_key(lo[a]));
+    core::atomic_max(&dst->hi[a], core::float_to_key(hi[a]));
+    core::atomic_min(&dst->clo[a], core::float_to_key(clo[a]));
+    core::atomic_max(&dst->chi[a], core::float_to_key(chi[a]));
+  }
+}
+
+HLBVH_HD inline core::Bin decode(const AtomicBin& a) {
+  if (a.count == 0) return core::empty_bin();
+  auto f = [](std::uint32_t k) { return core::key_to_float(k); };
+  return {{{f(a.lo[0]), f(a.lo[1]), f(a.lo[2])}, {f(a.hi[0]), f(a.hi[1]), f(a.hi[2])}},
+          {{f(a.clo[0]), f(a.clo[1]), f(a.clo[2])}, {f(a.chi[0]), f(a.chi[1]), f(a.chi[2])}},
+          a.count};
+}
+
+/// The split chosen for a large task.
+struct TopDecision {
+  int axis;  // -1: no useful boundary, split by count
+  int bin;
+  core::Aabb box;
+  core::Aabb cbounds[2];
+};
+
+/// Whether the cluster at position p of task t goes to the left child.
+HLBVH_HD inline bool goes_left(const TopView& v, const TopTask& t, const TopDecision& d,
+                               const core::BinFrame& frame, std::uint32_t p) {
+  if (d.axis < 0) return p - t.begin < (t.end - t.begin) / 2;
+  return core::bin_index(frame, core::centroid(v.cluster_box[v.perm[p]]), d.axis) <= d.bin;
+}
+
+/// Index of the task that owns chunk j: the last task whose first chunk is <= j.
+HLBVH_HD inline std::uint32_t owner_of_chunk(const std::uint32_t* chunk_begin, std::uint32_t tasks,
+                                             std::uint32_t j) {
+  std::uint32_t lo = 0, hi = tasks;  // upper_bound
+  while (lo < hi) {
+    const std::uint32_t mid = lo + (hi - lo) / 2;
+    if (chunk_begin[mid] <= j)
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  return lo - 1;
+}
+
+template <class B, class Key>
+void emit_top(B& be, BuildState<B, Key>& s) {
+  const std::uint32_t C = s.num_clusters;
+  s.top_level_offsets.assign(1, 0u);
+  if (C == 1) {
+    s.root = be.read(s.external.data());
+    return;
+  }
+  constexpr std::uint32_t CH = B::kTopChunk;
+  const int nb = s.params.sah_bins;
+
+  auto perm = be.template alloc<std::uint32_t>(C);
+  auto tmp = be.template alloc<std::uint32_t>(C);
+  auto queue_a = be.template alloc<TopTask>(C);
+  auto queue_b = be.template alloc<TopTask>(C);
+  s.top_levels = be.template alloc<std::uint32_t>(C);
+  const TopView v{tree_view(s),         perm.data(),        s.cluster_box.data(), s.cluster_prims.data(),
+                  s.external.data(),    s.small_root.data(), nb};
+  std::uint32_t* pm = perm.data();
+  be.for_each(C, [=] HLBVH_LAMBDA(std::uint32_t i) { pm[i] = i; });
+
+  // Step: the root task over all clusters, with their centroid bounds.
+  const core::Aabb* cbox = s.cluster_box.data();
+  const core::Aabb root_cb = be.reduce(
+      C, core::empty_box(),
+      [=] HLBVH_LAMBDA(std::uint32_t i) {
+        const core::Vec3 c = core::centroid(cbox[i]);
+        return core::Aabb{c, c};
+      },
+      [] HLBVH_LAMBDA(const core::Aabb& a, const core::Aabb& b) { return core::merge(a, b); });
+  be.write(queue_a.data(), TopTask{core::external_slot(C), 0u, C, 0u, root_cb});
+
+  TopTask* cur = queue_a.data();
+  TopTask* next = queue_b.data();
+  std::uint32_t count = 1;
+  while (count > 0) {
+    const TopTask* in = cur;
+    const std::uint32_t tasks = count;
+
+    // Step: small tasks, one thread each.
+    be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
+      const TopTask t = in[i];
+      if (t.end - t.begin <= kSmallTopTask) build_small_top(v, t.slot, t.begin, t.end);
+    });
+
+    // Step: chunks of the large tasks, and each large task's rank among them.
+    auto chunks = be.template alloc<std::uint32_t>(tasks);
+    auto chunk_begin = be.template alloc<std::uint32_t>(tasks + 1);
+    auto big = be.template alloc<std::uint32_t>(tasks);
+    auto big_rank = be.template alloc<std::uint32_t>(tasks);
+    std::uint32_t* nch = chunks.data();
+    std::uint32_t* isbig = big.data();
+    be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
+      const std::uint32_t k = in[i].end - in[i].begin;
+      isbig[i] = k > kSmallTopTask ? 1u : 0u;
+      nch[i] = k > kSmallTopTask ? (k + CH - 1) / CH : 0u;
+    });
+    const std::uint32_t total_chunks = be.exclusive_scan(nch, chunk_begin.data(), tasks);
+    if (total_chunks == 0) break;
+    be.write(chunk_begin.data() + tasks, total_chunks);
+    const std::uint32_t nbig = be.exclusive_scan(isbig, big_rank.data(), tasks);
+    const std::uint32_t* cbeg = chunk_begin.data();
+    const std::uint32_t* rank = big_rank.data();
+
+    // Step: bin every chunk, then merge its bins into its task's with atomics.
+    auto bins = be.template alloc<AtomicBin>(static_cast<std::size_t>(nbig) * 3 * nb);
+    AtomicBin* gb = bins.data();
+    be.for_each(nbig * 3 * nb, [=] HLBVH_LAMBDA(std::uint32_t i) { gb[i] = empty_atomic_bin(); });
+    be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
+      const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
+      const TopTask t = in[ti];
+      const core::BinFrame frame = core::make_bin_frame(t.cbounds, nb);
+      const std::uint32_t p0 = t.begin + (j - cbeg[ti]) * CH;
+      const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
+      AtomicBin* tb = gb + static_cast<std::size_t>(rank[ti]) * 3 * nb;
+      if constexpr (CH == 1) {
+        const std::uint32_t c = v.perm[p0];
+        const core::Vec3 cen = core::centroid(v.cluster_box[c]);
+        core::Bin one = core::empty_bin();
+        core::bin_add(one, v.cluster_box[c], cen, v.cluster_prims[c]);
+        for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + core::bin_index(frame, cen, a), one);
+      } else {
+        core::Bin local[3 * core::kMaxBins];
+        for (int i = 0; i < 3 * nb; ++i) local[i] = core::empty_bin();
+        for (std::uint32_t p = p0; p < p1; ++p) {
+          const std::uint32_t c = v.perm[p];
+          const core::Vec3 cen = core::centroid(v.cluster_box[c]);
+          for (int a = 0; a < 3; ++a)
+            core::bin_add(local[a * nb + core::bin_index(frame, cen, a)], v.cluster_box[c], cen,
+                          v.cluster_prims[c]);
+        }
+        for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i]);
+      }
+    });
+
+    // Step: the best boundary of each large task.
+    auto decisions = be.template alloc<TopDecision>(nbig);
+    TopDecision* dec = decisions.data();
+    be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
+      if (!isbig[i]) return;
+      const AtomicBin* tb = gb + static_cast<std::size_t>(rank[i]) * 3 * nb;
+      core::Bin local[3 * core::kMaxBins];
+      for (int k = 0; k < 3 * nb; ++k) local[k] = decode(tb[k]);
+      const core::BinSplit split = core::best_bin_split(local, nb, v.tree.scale);
+      TopDecision d{-1, 0, core::empty_box(), {in[i].cbounds, in[i].cbounds}};
+      for (int k = 0; k < nb; ++k) d.box = core::merge(d.box, local[k].box);
+      if (split.valid) {
+        d.axis = split.axis;
+        d.bin = split.bin;
+        d.cbounds[0] = d.cbounds[1] = core::empty_box();
+        for (int k = 0; k < nb; ++k) {
+          const int side = k <= split.bin ? 0 : 1;
+          d.cbounds[side] = core::merge(d.cbounds[side], local[split.axis * nb + k].cbox);
+        }
+      }
+      dec[rank[i]] = d;
+    });
+
+    // Step: stable partition. Left counts per chunk, scanned, give every cluster its place.
+    auto left = be.template alloc<std::uint32_t>(total_chunks);
+    auto left_begin = be.template alloc<std::uint32_t>(total_chunks + 1);
+    std::uint32_t* lc = left.data();
+    be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
+      const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
+      const TopTask t = in[ti];
+      const TopDecision d = dec[rank[ti]];
+      const core::BinFrame frame = core::make_bin_frame(t.cbounds, nb);
+      const std::uint32_t p0 = t.begin + (j - cbeg[ti]) * CH;
+      const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
+      std::uint32_t c = 0;
+      for (std::uint32_t p = p0; p < p1; ++p) c += goes_left(v, t, d, frame, p) ? 1u : 0u;
+      lc[j] = c;
+    });
+    const std::uint32_t total_left = be.exclusive_scan(lc, left_begin.data(), total_chunks);
+    be.write(left_begin.data() + total_chunks, total_left);
+    const std::uint32_t* lb = left_begin.data();
+    std::uint32_t* tp = tmp.data();
+    be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
+      const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
+      const TopTask t = in[ti];
+      const TopDecision d = dec[rank[ti]];
+      const core::BinFrame frame = core::make_bin_frame(t.cbounds, nb);
+      const std::uint32_t first = cbeg[ti];
+      const std::uint32_t nleft = lb[first + nch[ti]] - lb[first];
+      const std::uint32_t p0 = t.begin + (j - first) * CH;
+      const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
+      std::uint32_t l = lb[j] - lb[first];  // lefts before this chunk within the task
+      for (std::uint32_t p = p0; p < p1; ++p) {
+        const std::uint32_t dst = goes_left(v, t, d, frame, p) ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
+        tp[dst] = v.perm[p];
+      }
+    });
+    be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
+      const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
+      const std::uint32_t p0 = in[ti].begin + (j - cbeg[ti]) * CH;
+      const std::uint32_t p1 = p0 + CH < in[ti].end ? p0 + CH : in[ti].end;
+      for (std::uint32_t p = p0; p < p1; ++p) v.perm[p] = tp[p];
+    });
+
+    // Step: the nodes of the large tasks, and their children into the next queue.
+    const std::uint32_t level_base = s.top_level_offsets.back();
+    std::uint32_t* level = s.top_levels.data() + level_base;
+    count = be.template push_queue<TopTask, 2>(
+        tasks,
+        [=] HLBVH_LAMBDA(std::uint32_t i) {
+          core::Emit<TopTask, 2> out;
+          level[i] = core::kInvalid;
+          if (!isbig[i]) return out;
+          const TopTask t = in[i];
+          const TopDecision d = dec[rank[i]];
+          const std::uint32_t first = cbeg[i];
+          const std::uint32_t m = t.begin + (lb[first + nch[i]] - lb[first]);
+          const std::uint32_t id = v.node_id(m);
+          v.link(t.slot, id);
+          v.tree.node_box[id] = d.box;
+          level[i] = id;
+          const std::uint32_t lo[2] = {t.begin, m}, hi[2] = {m, t.end};
+          for (std::uint32_t side = 0; side < 2; ++side) {
+            if (hi[side] - lo[side] == 1)
+              v.link(core::child_slot(id, side), v.external[v.perm[lo[side]]]);
+            else
+              out.push(TopTask{core::child_slot(id, side), lo[side], hi[side], 0u, d.cbounds[side]});
+          }
+          return out;
+        },
+        next);
+    s.top_level_offsets.push_back(level_base + tasks);
+    std::swap(cur, next);
+  }
+  s.root = be.read(s.external.data() + C);
+}
+
+}  // namespace hlbvh::pipeline

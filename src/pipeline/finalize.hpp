@@ -1,0 +1,122 @@
+// Stage 8, finalize: the depth-first layout, top-down level by level. Every node learns its
+// output index and its first primitive slot from its parent; subtree sizes and primitive counts
+// (from the bounds stage) give the children theirs. The layout depends only on the tree, never on
+// the order in which work queues were filled, so the bytes are the same on every run.
+#pragma once
+
+#include "hlbvh/node.hpp"
+#include "pipeline/bounds.hpp"
+#include "pipeline/build_state.hpp"
+#include "pipeline/top_small.hpp"
+
+namespace hlbvh::pipeline {
+
+struct LayoutView {
+  TreeView tree;
+  std::uint32_t* node_dfs;       // output index, kInvalid inside a collapsed subtree
+  std::uint32_t* node_offset;    // first slot in prim_order
+  Node* out;
+  std::uint32_t* prims;
+  const std::uint32_t* sorted;   // compact primitive of each sorted slot
+  const std::uint32_t* orig;     // input index of each compact primitive (null: identity)
+  const std::uint8_t* small_root;
+
+  HLBVH_HD static Node make_node(const core::Aabb& b, std::uint32_t a, std::uint32_t w) {
+    return Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
+  }
+  HLBVH_HD std::uint32_t size_of(std::uint32_t ref) const {
+    return core::is_leaf_ref(ref) ? 1u : tree.node_sub[ref].size;
+  }
+  HLBVH_HD std::uint32_t prims_of(std::uint32_t ref) const {
+    return core::is_leaf_ref(ref) ? tree.leaf_count[core::ref_index(ref)] : tree.node_sub[ref].prims;
+  }
+
+  /// Gives a child its place. Leaves are written at once, primitives included.
+  HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
+    if (!core::is_leaf_ref(ref)) {
+      node_dfs[ref] = dfs;
+      node_offset[ref] = offset;
+      return;
+    }
+    const std::uint32_t first = core::ref_index(ref);
+    const std::uint32_t count = tree.leaf_count[first];
+    for (std::uint32_t k = 0; k < count; ++k) {
+      const std::uint32_t c = sorted[first + k];
+      prims[offset + k] = orig ? orig[c] : c;
+    }
+    if (dfs != core::kInvalid) out[dfs] = make_node(tree.leaf_box(first, count), offset, kLeafFlag | count);
+  }
+
+  /// Writes an inner node (as a leaf if collapsed) and places its children.
+  HLBVH_HD void visit(std::uint32_t id) const {
+    const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
+    const std::uint32_t l = tree.children[2 * id], r = tree.children[2 * id + 1];
+    const core::Subtree sub = tree.node_sub[id];
+    const bool visible = dfs != core::kInvalid;
+    const bool collapsed = sub.size == 1;
+    const std::uint32_t ldfs = visible && !collapsed ? dfs + 1 : core::kInvalid;
+    const std::uint32_t rdfs = visible && !collapsed ? dfs + 1 + size_of(l) : core::kInvalid;
+    if (visible)
+      out[dfs] = collapsed ? make_node(tree.node_box[id], offset, kLeafFlag | sub.prims)
+                           : make_node(tree.node_box[id], ldfs, rdfs);
+    assign(l, ldfs, offset);
+    assign(r, rdfs, offset + prims_of(l));
+  }
+
+  /// A top-level subtree that one thread built, visited by one thread.
+  HLBVH_HD void visit_small_subtree(std::uint32_t root) const {
+    std::uint32_t stack[kSmallTopTask];
+    int sp = 0;
+    stack[sp++] = root;
+    while (sp > 0) {
+      const std::uint32_t id = stack[--sp];
+      visit(id);
+      for (int side = 0; side < 2; ++side) {
+        const std::uint32_t c = tree.children[2 * id + side];
+        if (tree.is_top(c)) stack[sp++] = c;
+      }
+    }
+  }
+};
+
+template <class B>
+void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* levels,
+                           const std::vector<std::uint32_t>& offsets, bool top) {
+  for (std::size_t l = 0; l + 1 < offsets.size(); ++l) {
+    const std::uint32_t* level = levels + offsets[l];
+    be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
+      const std::uint32_t id = level[i];
+      if (id == core::kInvalid) return;
+      lv.visit(id);
+      if (!top) return;
+      for (int side = 0; side < 2; ++side) {
+        const std::uint32_t c = lv.tree.children[2 * id + side];
+        if (lv.tree.is_top(c) && lv.small_root[c]) lv.visit_small_subtree(c);
+      }
+    });
+  }
+}
+
+template <class B, class Key>
+void finalize(B& be, BuildState<B, Key>& s) {
+  const std::uint32_t root = s.root;
+  s.out_node_count = core::is_leaf_ref(root) ? 1u : be.read(s.node_sub.data() + root).size;
+  s.out_nodes = be.template alloc<Node>(s.out_node_count);
+  s.out_prims = be.template alloc<std::uint32_t>(s.n);
+  s.node_dfs = be.template alloc<std::uint32_t>(s.node_capacity);
+  s.node_offset = be.template alloc<std::uint32_t>(s.node_capacity);
+  const LayoutView lv{tree_view(s), s.node_dfs.data(), s.node_offset.data(), s.out_nodes.data(),
+                      s.out_prims.data(), s.sorted.data(), s.orig.data(), s.small_root.data()};
+
+  // Step: the root is output node 0 and starts at slot 0.
+  const bool small_top_root = lv.tree.is_top(root) && be.read(s.small_root.data() + root) != 0;
+  be.for_each(1, [=] HLBVH_LAMBDA(std::uint32_t) {
+    lv.assign(root, 0u, 0u);
+    if (small_top_root) lv.visit_small_subtree(root);
+  });
+  // Step: the top level, then the bottom level, each from its first level down.
+  visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets, true);
+  visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets, false);
+}
+
+}  // namespace hlbvh::pipeline

@@ -1,0 +1,20 @@
+// Stage 3, sort: (code, primitive) pairs by code over the bits in use, then the primitive boxes
+// gathered into sorted order so that every later stage reads them sequentially.
+#pragma once
+
+#include "pipeline/build_state.hpp"
+
+namespace hlbvh::pipeline {
+
+template <class B, class Key>
+void sort_primitives(B& be, BuildState<B, Key>& s) {
+  be.sort_pairs(s.codes.data(), s.sorted.data(), s.n, s.params.morton_bits);
+  s.sorted_boxes = be.template alloc<core::Aabb>(s.n);
+  const core::Aabb* bx = s.boxes.data();
+  const std::uint32_t* ids = s.sorted.data();
+  core::Aabb* out = s.sorted_boxes.data();
+  be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t k) { out[k] = bx[ids[k]]; });
+  s.boxes.reset();
+}
+
+}  // namespace hlbvh::pipeline

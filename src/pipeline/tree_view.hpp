@@ -1,0 +1,58 @@
+// A by-value view of the build-time tree that device lambdas can capture: raw pointers only.
+#pragma once
+
+#include <cstdint>
+
+#include "core/aabb.hpp"
+#include "core/refs.hpp"
+#include "core/subtree.hpp"
+
+namespace hlbvh::pipeline {
+
+struct ChildInfo {
+  core::Aabb box;
+  core::Subtree sub;
+};
+
+struct TreeView {
+  std::uint32_t* children;
+  core::Aabb* node_box;
+  core::Subtree* node_sub;
+  std::uint32_t* leaf_count;
+  const core::Aabb* sorted_boxes;
+  std::uint32_t top_base;
+  core::CostModel cost;
+  core::AreaScale scale;
+
+  HLBVH_HD core::Aabb leaf_box(std::uint32_t first, std::uint32_t count) const {
+    core::Aabb b = sorted_boxes[first];
+    for (std::uint32_t k = 1; k < count; ++k) b = core::merge(b, sorted_boxes[first + k]);
+    return b;
+  }
+
+  /// Box and subtree of what a reference names. Leaves are not stored: their box comes from
+  /// their primitives, at most max_leaf_size of them.
+  HLBVH_HD ChildInfo info(std::uint32_t ref) const {
+    if (core::is_leaf_ref(ref)) {
+      const std::uint32_t first = core::ref_index(ref);
+      const std::uint32_t count = leaf_count[first];
+      const core::Aabb b = leaf_box(first, count);
+      return {b, core::leaf_subtree(count, core::half_area(b, scale), cost)};
+    }
+    return {node_box[ref], node_sub[ref]};
+  }
+
+  /// Computes an inner node's subtree from its children (its box must be set, or is set here
+  /// when `set_box`): the bottom-up step of the bounds stage.
+  HLBVH_HD void update(std::uint32_t id, bool set_box) const {
+    const ChildInfo l = info(children[2 * id]);
+    const ChildInfo r = info(children[2 * id + 1]);
+    if (set_box) node_box[id] = core::merge(l.box, r.box);
+    bool collapsed = false;
+    node_sub[id] = core::combine(l.sub, r.sub, core::half_area(node_box[id], scale), cost, collapsed);
+  }
+
+  HLBVH_HD bool is_top(std::uint32_t ref) const { return !core::is_leaf_ref(ref) && ref >= top_base; }
+};
+
+}  // namespace hlbvh::pipeline

@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+
+# One test executable: every tests/test_*.cpp, plus the shared oracles in tests/support.
+file(GLOB HLBVH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(hlbvh_tests ${HLBVH_TEST_SOURCES})
+target_include_directories(hlbvh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(hlbvh_tests PRIVATE hlbvh hlbvh_io GTest::gtest_main)
+target_compile_options(hlbvh_tests PRIVATE -ffp-contract=off)
+target_compile_definitions(hlbvh_tests PRIVATE
+  HLBVH_SCENE_DIR="${PROJECT_SOURCE_DIR}/scenes"
+  $<$<TARGET_EXISTS:hlbvh_cli>:HLBVH_CLI_PATH="$<TARGET_FILE:hlbvh_cli>">)
+if(TARGET hlbvh_cli)
+  add_dependencies(hlbvh_tests hlbvh_cli)
+endif()
+
+include(GoogleTest)
+gtest_discover_tests(hlbvh_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,235 @@
+// load_mesh through assimp: the shipped bunny, small files of several formats, and bad files.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "hlbvh/errors.hpp"
+#include "hlbvh/mesh_io.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class MeshLoader : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("hlbvh_mesh_loader_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string write(const std::string& name, const std::string& content) const {
+    const std::string p = (dir_ / name).string();
+    std::ofstream(p, std::ios::binary) << content;
+    return p;
+  }
+  fs::path dir_;
+};
+
+void expect_indices_in_range(const hlbvh::Mesh& m) {
+  for (std::size_t i = 0; i < m.indices.size(); ++i) {
+    ASSERT_LT(m.indices[i], m.num_vertices()) << "index " << i;
+  }
+}
+
+// Total area of the mesh's triangles.
+double area(const hlbvh::Mesh& m) {
+  double total = 0;
+  for (std::size_t t = 0; t < m.num_triangles(); ++t) {
+    const float* a = &m.vertices[3 * m.indices[3 * t]];
+    const float* b = &m.vertices[3 * m.indices[3 * t + 1]];
+    const float* c = &m.vertices[3 * m.indices[3 * t + 2]];
+    const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                         u[0] * v[1] - u[1] * v[0]};
+    total += 0.5 * std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  }
+  return total;
+}
+
+template <typename F>
+std::string invalid_input_message(F&& f) {
+  try {
+    f();
+  } catch (const hlbvh::InvalidInput& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "expected InvalidInput, got: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "expected InvalidInput, nothing was thrown";
+  return {};
+}
+
+bool one_line(const std::string& s) { return s.find('\n') == std::string::npos && !s.empty(); }
+
+TEST_F(MeshLoader, ShippedBunny) {
+  const hlbvh::Mesh m = hlbvh::load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  EXPECT_EQ(m.num_triangles(), 69666u);
+  EXPECT_EQ(m.num_vertices(), 34835u);
+  expect_indices_in_range(m);
+  for (float v : m.vertices) ASSERT_TRUE(std::isfinite(v));
+  const hlbvh::TriangleMeshView view = m.view();
+  EXPECT_EQ(view.triangle_count(), 69666u);
+  EXPECT_EQ(view.indices, m.indices.data());
+}
+
+TEST_F(MeshLoader, ObjTriangle) {
+  const hlbvh::Mesh m = hlbvh::load_mesh(write("t.obj", "v 0 0 0\nv 2 0 0\nv 0 3 0\nf 1 2 3\n"));
+  ASSERT_EQ(m.num_triangles(), 1u);
+  ASSERT_EQ(m.num_vertices(), 3u);
+  EXPECT_EQ(m.vertices, (std::vector<float>{0, 0, 0, 2, 0, 0, 0, 3, 0}));
+  EXPECT_DOUBLE_EQ(area(m), 3.0);
+}
+
+TEST_F(MeshLoader, ObjQuadBecomesTwoTriangles) {
+  const hlbvh::Mesh m =
+      hlbvh::load_mesh(write("q.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"));
+  EXPECT_EQ(m.num_triangles(), 2u);
+  expect_indices_in_range(m);
+  EXPECT_NEAR(area(m), 1.0, 1e-12);
+}
+
+TEST_F(MeshLoader, ObjLinesAndPointsAreSkipped) {
+  const hlbvh::Mesh m = hlbvh::load_mesh(
+      write("mix.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 5\nf 1 2 3\nl 1 4\np 4\n"));
+  EXPECT_EQ(m.num_triangles(), 1u);
+  expect_indices_in_range(m);
+  EXPECT_NEAR(area(m), 0.5, 1e-12);
+}
+
+TEST_F(MeshLoader, ObjSeveralObjectsAreMerged) {
+  const hlbvh::Mesh m =
+      hlbvh::load_mesh(write("two.obj",
+                             "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+                             "o b\nv 0 0 1\nv 2 0 1\nv 2 2 1\nv 0 2 1\nf 4 5 6 7\n"));
+  EXPECT_EQ(m.num_triangles(), 3u);
+  expect_indices_in_range(m);
+  EXPECT_NEAR(area(m), 0.5 + 4.0, 1e-12);
+}
+
+TEST_F(MeshLoader, AsciiStl) {
+  const std::string facet =
+      "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\n"
+      "endfacet\n";
+  const hlbvh::Mesh m =
+      hlbvh::load_mesh(write("a.stl", "solid s\n" + facet + facet + "endsolid s\n"));
+  EXPECT_EQ(m.num_triangles(), 2u);
+  expect_indices_in_range(m);
+  EXPECT_NEAR(area(m), 1.0, 1e-12);
+}
+
+TEST_F(MeshLoader, BinaryStl) {
+  std::string s(80, ' ');
+  s.replace(0, 6, "binary");
+  const std::uint32_t count = 3;
+  s.append(reinterpret_cast<const char*>(&count), 4);
+  for (std::uint32_t t = 0; t < count; ++t) {
+    const float z = static_cast<float>(t);
+    const float f[12] = {0, 0, 1, 0, 0, z, 4, 0, z, 0, 1, z};  // normal, then 3 vertices
+    s.append(reinterpret_cast<const char*>(f), sizeof f);
+    s.append(2, '\0');  // attribute byte count
+  }
+  const hlbvh::Mesh m = hlbvh::load_mesh(write("b.stl", s));
+  EXPECT_EQ(m.num_triangles(), 3u);
+  expect_indices_in_range(m);
+  EXPECT_NEAR(area(m), 3 * 2.0, 1e-12);
+}
+
+TEST_F(MeshLoader, AsciiPlyWithQuad) {
+  const hlbvh::Mesh m = hlbvh::load_mesh(
+      write("p.ply",
+            "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+            "0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 7\n4 0 1 2 3\n3 0 1 4\n"));
+  EXPECT_EQ(m.num_triangles(), 3u);
+  expect_indices_in_range(m);
+  EXPECT_NEAR(area(m), 1.0 + 3.5, 1e-12);
+}
+
+TEST_F(MeshLoader, GltfNodeTransformsAreApplied) {
+  // One triangle mesh used by two nodes, the second moved by +10 in x.
+  const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const std::uint16_t i[4] = {0, 1, 2, 0};
+  std::string bin(reinterpret_cast<const char*>(v), sizeof v);
+  bin.append(reinterpret_cast<const char*>(i), sizeof i);
+  write("tri.bin", bin);
+  const hlbvh::Mesh m = hlbvh::load_mesh(write("two.gltf", R"({
+    "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1]}],
+    "nodes": [{"mesh": 0}, {"mesh": 0, "translation": [10, 0, 0]}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+    "buffers": [{"uri": "tri.bin", "byteLength": 44}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36},
+                    {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+    "accessors": [
+      {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+       "min": [0, 0, 0], "max": [1, 1, 0]},
+      {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]})"));
+  ASSERT_EQ(m.num_triangles(), 2u);
+  expect_indices_in_range(m);
+  float max_x = -1;
+  for (std::size_t k = 0; k < m.num_vertices(); ++k) max_x = std::max(max_x, m.vertices[3 * k]);
+  EXPECT_EQ(max_x, 11.0f);
+  EXPECT_NEAR(area(m), 1.0, 1e-12);
+}
+
+TEST_F(MeshLoader, MissingFile) {
+  const std::string p = (dir_ / "nope.ply").string();
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+  EXPECT_EQ(msg, "cannot open '" + p + "': no such file");
+}
+
+TEST_F(MeshLoader, TextFileIsNotAMesh) {
+  for (const char* name : {"notes.txt", "notes.obj", "notes.ply", "notes.stl"}) {
+    const std::string p = write(name, "hello\nthis is not a mesh at all\n");
+    const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+    EXPECT_TRUE(one_line(msg)) << name << ": " << msg;
+    EXPECT_NE(msg.find(p), std::string::npos) << msg;
+  }
+}
+
+TEST_F(MeshLoader, EmptyFileAndDirectory) {
+  const std::string p = write("empty.obj", "");
+  EXPECT_TRUE(one_line(invalid_input_message([&] { (void)hlbvh::load_mesh(p); })));
+  EXPECT_THROW((void)hlbvh::load_mesh(dir_.string()), hlbvh::InvalidInput);
+}
+
+TEST_F(MeshLoader, NoTriangles) {
+  const std::string p = write("lines.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2\nl 2 3\np 1\n");
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+  EXPECT_NE(msg.find("no triangle"), std::string::npos) << msg;
+}
+
+TEST_F(MeshLoader, ObjIndexOutOfRangeIsAnError) {
+  for (const char* face : {"f 1 2 99\n", "f 1 2 -9\n", "f 0 1 2\n"}) {
+    const std::string p = write("bad.obj", std::string("v 0 0 0\nv 1 0 0\nv 0 1 0\n") + face);
+    const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+    EXPECT_TRUE(one_line(msg)) << face << ": " << msg;
+    EXPECT_NE(msg.find("bad.obj"), std::string::npos) << msg;
+  }
+}
+
+TEST_F(MeshLoader, PlyIndexOutOfRangeNamesMeshAndFace) {
+  const std::string p =
+      write("bad.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+            "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 7\n");
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+  EXPECT_NE(msg.find("mesh 0"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("face 1"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("out of range"), std::string::npos) << msg;
+}
+
+}  // namespace
