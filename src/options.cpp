@@ -12,14 +12,14 @@ Options preset_options(Preset preset) {
   Options o;
   switch (preset) {
     case Preset::fast:
-      o.cluster_bits = 12;
+      o.cluster_bits = 15;
       o.sah_bins = 8;
       break;
     case Preset::balanced:
       break;
     case Preset::quality:
       o.morton_bits = 63;
-      o.cluster_bits = 18;
+      o.cluster_bits = 21;
       o.sah_bins = 32;
       break;
   }

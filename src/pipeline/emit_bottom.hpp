@@ -1,7 +1,9 @@
 // Stage 5, emit bottom: per cluster, a spatial-median hierarchy over the remaining Morton bits,
 // breadth-first through work queues. A task (slot, begin, end) finds its split by one binary
-// search and pushes its two children to the next queue; a single primitive, or a run of equal
-// codes that fits in a leaf, becomes a leaf. Equal codes that do not fit are split by count.
+// search and pushes its two children to the next queue. Where the bits run out (a run of equal
+// codes) the range is split at the spatial median of its own centroid bounds instead, which is
+// the Morton split of a grid fitted to that range. A single primitive becomes a leaf, and so do
+// primitives at one point that fit in a leaf (more are split by count).
 #pragma once
 
 #include <utility>
@@ -9,6 +11,7 @@
 #include "core/emit.hpp"
 #include "core/refs.hpp"
 #include "core/split_search.hpp"
+#include "core/split_equal.hpp"
 #include "pipeline/build_state.hpp"
 
 namespace hlbvh::pipeline {
@@ -51,6 +54,8 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   });
 
   const Key* codes = s.codes.data();
+  std::uint32_t* ids = s.sorted.data();
+  core::Aabb* boxes = s.sorted_boxes.data();
   std::uint32_t* children = s.children.data();
   std::uint32_t* external = s.external.data();
   std::uint32_t* leaf_count = s.leaf_count.data();
@@ -75,8 +80,9 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
             const core::SplitChoice sc = core::choose_bit_split(codes, t.begin, t.end);
             if (sc.found)
               split = sc.split;
-            else if (size > max_leaf)
-              split = t.begin + size / 2;  // equal codes: split by count
+            else
+              split = core::split_equal_codes(ids, boxes, t.begin, t.end);
+            if (split == 0 && size > max_leaf) split = t.begin + size / 2;  // one point: by count
           }
           if (split == 0) {
             leaf_count[t.begin] = size;
