@@ -1,0 +1,56 @@
+// What the benchmark measures, shared by the runners and the report.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace hlbvh::bench {
+
+/// One builder on one mesh.
+struct BuilderResult {
+  std::string builder;          ///< hlbvh, sweep, embree-commit-low, ... (see README.md)
+  double ms = 0;                ///< median of the timed runs (the single run for sweep)
+  std::vector<double> runs_ms;  ///< every timed run, warm-up excluded
+  std::optional<double> sah;    ///< hlbvh::sah_cost of the tree; none where we cannot read it
+  std::string validation;       ///< "ok", "n/a" (tree not readable), or the first violation
+  std::size_t nodes = 0;        ///< nodes of the binary tree in our format (0: n/a)
+  std::string timed;            ///< what the clock covers, one phrase
+};
+
+/// Bytes the hlbvh pipeline must move, term by term (bandwidth.cpp).
+struct ByteModel {
+  std::vector<std::pair<std::string, double>> terms;  ///< stage, bytes
+  double total = 0;
+};
+
+/// Everything measured on one mesh.
+struct MeshResult {
+  std::string path;
+  std::string name;  ///< file name without directory
+  std::size_t triangles = 0;
+  std::size_t vertices = 0;
+  std::vector<BuilderResult> builders;
+  std::vector<std::pair<std::string, double>> stages_ms;  ///< ours: per stage, median over runs
+  double stages_sum_ms = 0;     ///< median over runs of stats.build_ms (the sum of the stages)
+  std::size_t clusters = 0;
+  ByteModel bytes;
+  double bandwidth_floor_ms = 0;  ///< bytes.total / measured bandwidth
+};
+
+/// The machine and the settings every number was taken with.
+struct RunInfo {
+  unsigned nproc = 0;
+  std::string cpu;
+  int threads = 0;
+  int repeat = 0;
+  double bandwidth_bytes_per_s = 0;  ///< parallel memcpy, read + write bytes counted
+  std::size_t bandwidth_buffer_bytes = 0;
+  std::string embree;  ///< "3.13.5", or empty when Embree is absent
+  std::string options; ///< our build options, one line
+  std::string embree_bvh_args;  ///< rtcBuildBVH arguments, one line
+};
+
+}  // namespace hlbvh::bench

@@ -1,0 +1,127 @@
+// The CPU backend's primitives against plain serial versions on random input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include <tbb/task_arena.h>
+
+#include "backend/cpu/cpu_backend.hpp"
+
+namespace hlbvh {
+namespace {
+
+// Keys have `random_bits` random low bits and the fixed `high` bits above; sorted over `bits`.
+template <class Key>
+void check_sort(std::uint32_t n, int bits, std::uint32_t seed, int random_bits = -1, Key high = 0) {
+  std::mt19937_64 rng(seed);
+  if (random_bits < 0) random_bits = bits;
+  const Key mask = (Key{1} << random_bits) - 1;
+  const Key constant_mask = high;
+  std::vector<Key> keys(n);
+  for (auto& k : keys) k = (static_cast<Key>(rng()) & mask) | constant_mask;
+  // Many duplicates too: stability is visible only with equal keys.
+  for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
+  std::vector<std::uint32_t> vals(n);
+  std::iota(vals.begin(), vals.end(), 0u);
+
+  std::vector<std::uint32_t> expected(n);
+  std::iota(expected.begin(), expected.end(), 0u);
+  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return keys[a] < keys[b]; });
+
+  cpu::Backend be;
+  std::vector<Key> sorted_keys = keys;
+  be.sort_pairs(sorted_keys.data(), vals.data(), n, bits);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    ASSERT_EQ(vals[i], expected[i]) << "n=" << n << " bits=" << bits << " at " << i;
+    ASSERT_EQ(sorted_keys[i], keys[expected[i]]);
+  }
+}
+
+TEST(BackendSort, ThirtyBitKeysMatchStableSort) {
+  for (std::uint32_t n : {0u, 1u, 2u, 3u, 100u, 4097u, 65536u, 300001u}) check_sort<std::uint32_t>(n, 30, n + 1);
+}
+
+TEST(BackendSort, SixtyThreeBitKeysMatchStableSort) {
+  for (std::uint32_t n : {2u, 1000u, 200003u}) check_sort<std::uint64_t>(n, 63, n + 7);
+}
+
+TEST(BackendSort, SkipsConstantDigitsAndStillSorts) {
+  // Only the low 5 bits vary: every higher pass is skipped; and the reverse case.
+  check_sort<std::uint32_t>(100000, 5, 3);
+  check_sort<std::uint32_t>(100000, 30, 4, 12, 0x2ac00000u);
+  check_sort<std::uint64_t>(100000, 63, 5, 40, 0x7ff0000000000000ull);
+  std::vector<std::uint32_t> keys(70000, 0x2aaaaaaau), vals(70000);
+  std::iota(vals.begin(), vals.end(), 0u);
+  cpu::Backend be;
+  be.sort_pairs(keys.data(), vals.data(), 70000, 30);
+  for (std::uint32_t i = 0; i < 70000; ++i) ASSERT_EQ(vals[i], i);
+}
+
+TEST(BackendScan, ExclusiveScanMatchesSerial) {
+  cpu::Backend be;
+  std::mt19937 rng(5);
+  for (std::uint32_t n : {0u, 1u, 17u, 16384u, 16385u, 1000000u}) {
+    std::vector<std::uint32_t> in(n), out(n);
+    for (auto& v : in) v = rng() % 7;
+    const std::uint32_t total = be.exclusive_scan(in.data(), out.data(), n);
+    std::uint32_t s = 0;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      ASSERT_EQ(out[i], s) << "n=" << n << " i=" << i;
+      s += in[i];
+    }
+    EXPECT_EQ(total, s);
+  }
+}
+
+TEST(BackendReduce, MinMaxAndSumMatchSerial) {
+  cpu::Backend be;
+  std::mt19937 rng(6);
+  std::vector<std::uint32_t> v(500000);
+  for (auto& x : v) x = rng();
+  const std::uint32_t* p = v.data();
+  const auto mx = be.reduce(static_cast<std::uint32_t>(v.size()), 0u, [=](std::uint32_t i) { return p[i]; },
+                            [](std::uint32_t a, std::uint32_t b) { return std::max(a, b); });
+  EXPECT_EQ(mx, *std::max_element(v.begin(), v.end()));
+  const auto cnt = be.reduce(static_cast<std::uint32_t>(v.size()), 0u, [=](std::uint32_t i) { return p[i] & 1u; },
+                             [](std::uint32_t a, std::uint32_t b) { return a + b; });
+  EXPECT_EQ(cnt, std::count_if(v.begin(), v.end(), [](auto x) { return x & 1u; }));
+}
+
+TEST(BackendQueue, PushEmitsEveryItemExactlyOnce) {
+  struct Item {
+    std::uint32_t from, k;
+  };
+  for (int threads : {1, 2, 4}) {
+    tbb::task_arena arena(threads);
+    arena.execute([&] {
+      cpu::Backend be;
+      for (std::uint32_t n : {0u, 1u, 255u, 256u, 257u, 100000u}) {
+        std::vector<Item> out(2 * n);
+        const std::uint32_t count = be.push_queue<Item, 2>(
+            n,
+            [](std::uint32_t i) {
+              core::Emit<Item, 2> e;
+              for (std::uint32_t k = 0; k < i % 3 && k < 2; ++k) e.push(Item{i, k});
+              return e;
+            },
+            out.data());
+        std::uint32_t expected = 0;
+        for (std::uint32_t i = 0; i < n; ++i) expected += std::min(i % 3, 2u);
+        ASSERT_EQ(count, expected);
+        std::vector<std::uint32_t> seen(n, 0);
+        for (std::uint32_t j = 0; j < count; ++j) {
+          ASSERT_LT(out[j].from, n);
+          seen[out[j].from] |= 1u << out[j].k;
+        }
+        for (std::uint32_t i = 0; i < n; ++i) ASSERT_EQ(seen[i], (1u << std::min(i % 3, 2u)) - 1) << i;
+      }
+    });
+  }
+}
+
+}  // namespace
+}  // namespace hlbvh

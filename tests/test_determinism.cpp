@@ -1,0 +1,48 @@
+// The same input and options give the same bytes, on any thread count and on every run.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "hlbvh/hlbvh.hpp"
+#include "hlbvh/mesh_io.hpp"
+#include "support/scenes.hpp"
+
+namespace hlbvh {
+namespace {
+
+bool same_bytes(const Bvh& a, const Bvh& b) {
+  return a.nodes.size() == b.nodes.size() && a.prim_order.size() == b.prim_order.size() &&
+         std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(Node)) == 0 &&
+         std::memcmp(a.prim_order.data(), b.prim_order.data(), a.prim_order.size() * 4) == 0;
+}
+
+void expect_deterministic(const TriangleMeshView& mesh, Options o, const std::string& what) {
+  o.threads = 1;
+  const Bvh reference = build(mesh, o);
+  ASSERT_FALSE(reference.nodes.empty()) << what;
+  for (int threads : {1, 2, 4}) {
+    for (int run = 0; run < 3; ++run) {
+      o.threads = threads;
+      EXPECT_TRUE(same_bytes(reference, build(mesh, o))) << what << ": threads " << threads << " run " << run;
+    }
+  }
+}
+
+TEST(Determinism, BunnyIsByteIdenticalAcrossThreadCounts) {
+  const Mesh bunny = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  expect_deterministic(bunny.view(), Options{}, "bunny 30-bit");
+  Options o;
+  o.morton_bits = 63;
+  o.cluster_bits = 21;
+  expect_deterministic(bunny.view(), o, "bunny 63-bit");
+}
+
+TEST(Determinism, GeneratedScenesAreByteIdenticalAcrossThreadCounts) {
+  for (const test::Scene& s : {test::teapot_stadium_scene(50000, 3), test::one_point_scene(30000, 4),
+                               test::nan_scene(40000, 5), test::uniform_scene(80000, 6)}) {
+    expect_deterministic(s.view(), Options{}, s.name);
+  }
+}
+
+}  // namespace
+}  // namespace hlbvh

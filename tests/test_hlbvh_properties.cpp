@@ -1,0 +1,106 @@
+// Property tests of the HLBVH build over hundreds of generated scenes: the output contract holds
+// and closest-hit ray casting through the tree equals brute force.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "hlbvh/hlbvh.hpp"
+#include "support/rays.hpp"
+#include "support/scenes.hpp"
+
+namespace hlbvh {
+namespace {
+
+struct Variant {
+  const char* name;
+  Options options;
+};
+
+std::vector<Variant> variants() {
+  std::vector<Variant> v;
+  v.push_back({"default", Options{}});
+  Options o;
+  o.max_leaf_size = 1;
+  v.push_back({"leaf1", o});
+  o = Options{};
+  o.max_leaf_size = 16;
+  o.cluster_bits = 0;
+  v.push_back({"one-cluster-leaf16", o});
+  o = Options{};
+  o.morton_bits = 63;
+  o.cluster_bits = 63;
+  v.push_back({"63bit-every-code-a-cluster", o});
+  o = Options{};
+  o.cluster_bits = 6;
+  o.sah_bins = 2;
+  o.max_leaf_size = 3;
+  v.push_back({"few-clusters-2bins", o});
+  o = Options{};
+  o.cluster_bits = 30;
+  o.sah_bins = 64;
+  o.traversal_cost = 3.0f;
+  v.push_back({"every-code-a-cluster-64bins", o});
+  return v;
+}
+
+TEST(HlbvhProperties, ValidOnEveryGeneratedScene) {
+  int built = 0;
+  for (const Variant& var : variants()) {
+    for (const test::Scene& s : test::property_scenes(60, 1234)) {
+      SCOPED_TRACE(std::string(var.name) + " / " + s.name);
+      const Bvh bvh = build(s.view(), var.options);
+      const ValidationResult r = validate(bvh, s.view());
+      ASSERT_TRUE(r.ok) << r.message;
+      ASSERT_EQ(bvh.stats.excluded, s.triangle_count() - s.valid_count());
+      ASSERT_EQ(bvh.prim_order.size(), s.valid_count());
+      ++built;
+    }
+  }
+  EXPECT_EQ(built, 360);
+}
+
+TEST(HlbvhProperties, ClosestHitsMatchBruteForce) {
+  std::size_t rays = 0, hits = 0;
+  std::uint32_t seed = 7;
+  for (const Variant& var : variants()) {
+    for (const test::Scene& s : test::property_scenes(40, 99 + seed)) {
+      SCOPED_TRACE(std::string(var.name) + " / " + s.name);
+      const Bvh bvh = build(s.view(), var.options);
+      for (const test::Ray& ray : test::random_rays(s, 60, ++seed)) {
+        const test::Hit expected = test::brute_force_closest_hit(s, ray);
+        const test::Hit got = test::bvh_closest_hit(bvh, s, ray);
+        ASSERT_EQ(got.prim, expected.prim) << "ray " << rays;
+        ASSERT_EQ(got.t, expected.t);
+        ++rays;
+        hits += expected.hit() ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GT(hits, rays / 4) << "too few hits for the comparison to mean much";
+}
+
+TEST(HlbvhProperties, BoxesBuildValidTreesAndExcludeInvalidBoxes) {
+  for (const test::Scene& s : test::property_scenes(80, 77)) {
+    const test::BoxSet boxes = test::boxes_of(s, true, 5);
+    SCOPED_TRACE(boxes.name);
+    const Bvh bvh = build_boxes(boxes.view());
+    const ValidationResult r = validate(bvh, boxes.view());
+    ASSERT_TRUE(r.ok) << r.message;
+    EXPECT_EQ(bvh.prim_order.size() + bvh.stats.excluded, boxes.count());
+  }
+}
+
+TEST(HlbvhProperties, LargerScenesStayValid) {
+  for (std::uint32_t seed : {1u, 2u}) {
+    for (const test::Scene& s : {test::teapot_stadium_scene(60000, seed), test::clustered_scene(60000, seed),
+                                 test::one_point_scene(20000, seed), test::sliver_scene(40000, seed)}) {
+      SCOPED_TRACE(s.name);
+      const Bvh bvh = build(s.view());
+      const ValidationResult r = validate(bvh, s.view());
+      ASSERT_TRUE(r.ok) << r.message;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace hlbvh

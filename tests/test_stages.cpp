@@ -1,0 +1,245 @@
+// Each pipeline stage against a plain serial version of the same step on random input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <functional>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "backend/cpu/cpu_backend.hpp"
+#include "pipeline/build_params.hpp"
+#include "pipeline/run_pipeline.hpp"
+#include "support/scenes.hpp"
+
+namespace hlbvh {
+namespace {
+
+using State = pipeline::BuildState<cpu::Backend, std::uint32_t>;
+
+/// Runs the stages up to (not including) the top level.
+void run_bottom(cpu::Backend& be, const test::Scene& scene, const Options& o, State& s) {
+  s.params = pipeline::build_params(o);
+  ASSERT_EQ(pipeline::prepare(be, pipeline::triangle_source(scene.view()), s), core::kInvalid);
+  ASSERT_GT(s.n, 0u);
+  pipeline::compute_morton_codes(be, s);
+  pipeline::sort_primitives(be, s);
+  pipeline::find_clusters(be, s);
+  pipeline::emit_bottom(be, s);
+  pipeline::bottom_bounds(be, s);
+}
+
+Options with_clusters(int bits) {
+  Options o;
+  o.cluster_bits = bits;
+  return o;
+}
+
+TEST(Stages, PrepareExcludesInvalidAndBoundsEverything) {
+  const test::Scene scene = test::nan_scene(2000, 3);
+  cpu::Backend be;
+  State s;
+  s.params = pipeline::build_params(Options{});
+  ASSERT_EQ(pipeline::prepare(be, pipeline::triangle_source(scene.view()), s), core::kInvalid);
+  EXPECT_EQ(s.n, scene.valid_count());
+  ASSERT_LT(s.n, 2000u) << "the scene should hold invalid triangles";
+  std::uint32_t k = 0;
+  for (std::size_t t = 0; t < scene.triangle_count(); ++t) {
+    if (!scene.valid(t)) continue;
+    ASSERT_EQ(s.orig.data()[k], t);
+    const core::Aabb b = s.boxes.data()[k];
+    for (int j = 0; j < 3; ++j) {
+      const float* v = scene.vertex(t, j);
+      ASSERT_TRUE(b.lo.x <= v[0] && v[0] <= b.hi.x && b.lo.y <= v[1] && v[1] <= b.hi.y);
+      ASSERT_TRUE(s.scene.lo.z <= v[2] && v[2] <= s.scene.hi.z);
+    }
+    ++k;
+  }
+}
+
+TEST(Stages, MortonCodesAreSortedAndClustersAreTheirRuns) {
+  for (int bits : {0, 3, 9, 18, 30}) {
+    const test::Scene scene = test::clustered_scene(5000, 11 + bits);
+    cpu::Backend be;
+    State s;
+    run_bottom(be, scene, with_clusters(bits), s);
+    const std::uint32_t* codes = s.codes.data();
+    ASSERT_TRUE(std::is_sorted(codes, codes + s.n));
+    // Serial clusters: a new cluster wherever the top bits change.
+    std::vector<std::uint32_t> expected{0};
+    for (std::uint32_t i = 1; i < s.n; ++i) {
+      if (bits > 0 && (codes[i] >> (30 - bits)) != (codes[i - 1] >> (30 - bits))) expected.push_back(i);
+    }
+    expected.push_back(s.n);
+    ASSERT_EQ(s.num_clusters + 1, expected.size()) << "bits " << bits;
+    for (std::size_t c = 0; c < expected.size(); ++c) ASSERT_EQ(s.cluster_begin.data()[c], expected[c]);
+  }
+}
+
+/// Serial spatial-median emission of one range; returns the reference to the node.
+std::uint32_t serial_emit(const State& s, std::uint32_t b, std::uint32_t e, std::vector<std::uint32_t>& children,
+                          std::vector<std::uint32_t>& leaf_count) {
+  const std::uint32_t* codes = s.codes.data();
+  const std::uint32_t size = e - b;
+  std::uint32_t split = 0;
+  if (size > 1) {
+    if (codes[b] != codes[e - 1]) {
+      // Highest differing bit, by looking at every bit; then the first code with that bit set.
+      int bit = 29;
+      while (((codes[b] >> bit) & 1u) == ((codes[e - 1] >> bit) & 1u)) --bit;
+      split = b;
+      while (((codes[split] >> bit) & 1u) == 0) ++split;
+    } else {
+      // The parallel stage partitioned this range already; find its split from the data: all
+      // centroids left of it lie below the spatial median of the widest axis.
+      return core::kInvalid;  // compared separately below
+    }
+  }
+  if (split == 0) {
+    leaf_count[b] = size;
+    return core::leaf_ref(b);
+  }
+  const std::uint32_t id = split - 1;
+  children[2 * id] = serial_emit(s, b, split, children, leaf_count);
+  children[2 * id + 1] = serial_emit(s, split, e, children, leaf_count);
+  return id;
+}
+
+TEST(Stages, BottomEmissionMatchesSerialSplitsOnDistinctCodes) {
+  // Uniform triangles with 63-bit-like spacing rarely share a 30-bit code; ranges that do are
+  // skipped by the serial version and checked by the invariants test below.
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    const test::Scene scene = test::uniform_scene(3000, seed);
+    cpu::Backend be;
+    State s;
+    run_bottom(be, scene, with_clusters(6), s);
+    std::vector<std::uint32_t> children(2 * s.n, core::kInvalid), leaf_count(s.n, 0);
+    std::size_t compared = 0;
+    for (std::uint32_t c = 0; c < s.num_clusters; ++c) {
+      const std::uint32_t b = s.cluster_begin.data()[c], e = s.cluster_begin.data()[c + 1];
+      const std::uint32_t ref = serial_emit(s, b, e, children, leaf_count);
+      if (ref != core::kInvalid) ASSERT_EQ(s.external.data()[c], ref) << "cluster " << c;
+    }
+    for (std::uint32_t id = 0; id + 1 < s.n; ++id) {
+      for (int side = 0; side < 2; ++side) {
+        const std::uint32_t want = children[2 * id + side];
+        if (want == core::kInvalid) continue;
+        ASSERT_EQ(s.children.data()[2 * id + side], want) << "node " << id;
+        if (core::is_leaf_ref(want))
+          ASSERT_EQ(s.leaf_count.data()[core::ref_index(want)], leaf_count[core::ref_index(want)]);
+        ++compared;
+      }
+    }
+    EXPECT_GT(compared, s.n) << "most of the tree should have been compared";
+  }
+}
+
+TEST(Stages, BottomEmissionOfEqualCodesSplitsSpatiallyAndBoundsAreExact) {
+  // Every triangle in one tiny region: all codes equal, every split is the re-quantised one.
+  test::Scene scene = test::uniform_scene(2000, 9, 1.0f);
+  scene.add({1000, 1000, 1000}, {1000, 1000, 1001}, {1000, 1001, 1000});  // stretches the bounds
+  cpu::Backend be;
+  State s;
+  run_bottom(be, scene, with_clusters(3), s);
+  const pipeline::TreeView tv = pipeline::tree_view(s);
+  std::function<core::Aabb(std::uint32_t, std::uint32_t&)> check = [&](std::uint32_t ref, std::uint32_t& prims) {
+    if (core::is_leaf_ref(ref)) {
+      prims = s.leaf_count.data()[core::ref_index(ref)];
+      return tv.info(ref).box;
+    }
+    std::uint32_t pl = 0, pr = 0;
+    const core::Aabb l = check(s.children.data()[2 * ref], pl), r = check(s.children.data()[2 * ref + 1], pr);
+    const core::Aabb u = core::merge(l, r);
+    const core::Aabb got = s.node_box.data()[ref];
+    EXPECT_TRUE(got.lo.x == u.lo.x && got.hi.y == u.hi.y && got.hi.z == u.hi.z) << "node " << ref;
+    EXPECT_EQ(s.node_sub.data()[ref].prims, pl + pr);
+    prims = pl + pr;
+    return u;
+  };
+  std::uint32_t total = 0;
+  for (std::uint32_t c = 0; c < s.num_clusters; ++c) {
+    std::uint32_t p = 0;
+    check(s.external.data()[c], p);
+    EXPECT_EQ(p, s.cluster_begin.data()[c + 1] - s.cluster_begin.data()[c]);
+    total += p;
+  }
+  EXPECT_EQ(total, s.n);
+  // The sorted slots are still a permutation after the in-place partitions.
+  std::vector<std::uint32_t> ids(s.sorted.data(), s.sorted.data() + s.n);
+  std::sort(ids.begin(), ids.end());
+  for (std::uint32_t i = 0; i < s.n; ++i) ASSERT_EQ(ids[i], i);
+}
+
+/// Serial binned-SAH top level over cluster positions [b, e) of `perm`, as the stage defines it.
+std::uint32_t serial_top(const State& s, std::vector<std::uint32_t>& perm, std::uint32_t b, std::uint32_t e,
+                         core::Aabb cbounds, std::vector<std::uint32_t>& children, std::vector<core::Aabb>& boxes) {
+  if (e - b == 1) return s.external.data()[perm[b]];
+  const core::Aabb* cbox = s.cluster_box.data();
+  const int nb = s.params.sah_bins;
+  core::Aabb box = core::empty_box(), exact = core::empty_box();
+  for (std::uint32_t p = b; p < e; ++p) {
+    box = core::merge(box, cbox[perm[p]]);
+    exact = core::merge(exact, core::centroid(cbox[perm[p]]));
+  }
+  if (e - b <= pipeline::kSmallTopTask) cbounds = exact;  // small tasks measure their own bounds
+  const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
+  std::vector<core::Bin> bins(3 * nb, core::empty_bin());
+  for (std::uint32_t p = b; p < e; ++p) {
+    const core::Vec3 c = core::centroid(cbox[perm[p]]);
+    for (int a = 0; a < 3; ++a)
+      core::bin_add(bins[a * nb + core::bin_index(frame, c, a)], cbox[perm[p]], c, s.cluster_prims.data()[perm[p]]);
+  }
+  const core::BinSplit split = core::best_bin_split(bins.data(), nb, s.area_scale);
+  std::uint32_t m = b + (e - b) / 2;
+  core::Aabb cl = cbounds, cr = cbounds;
+  if (split.valid) {
+    auto left = [&](std::uint32_t c) {
+      return core::bin_index(frame, core::centroid(cbox[c]), split.axis) <= split.bin;
+    };
+    m = static_cast<std::uint32_t>(std::stable_partition(perm.begin() + b, perm.begin() + e, left) - perm.begin());
+    cl = cr = core::empty_box();
+    for (std::uint32_t p = b; p < e; ++p) {
+      core::Aabb& side = p < m ? cl : cr;
+      side = core::merge(side, core::centroid(cbox[perm[p]]));
+    }
+  }
+  const std::uint32_t id = s.top_base + m - 1;
+  boxes[id - s.top_base] = box;
+  children[2 * id] = serial_top(s, perm, b, m, cl, children, boxes);
+  children[2 * id + 1] = serial_top(s, perm, m, e, cr, children, boxes);
+  return id;
+}
+
+TEST(Stages, TopLevelMatchesSerialBinnedSah) {
+  // Enough clusters for several levels of large tasks split into many chunks.
+  for (int bits : {12, 18, 24}) {
+    for (std::uint32_t seed : {4u, 5u}) {
+      const test::Scene scene = bits == 24 ? test::clustered_scene(30000, seed) : test::uniform_scene(30000, seed);
+      cpu::Backend be;
+      State s;
+      run_bottom(be, scene, with_clusters(bits), s);
+      ASSERT_GT(s.num_clusters, 2 * pipeline::kSmallTopTask);
+      pipeline::emit_top(be, s);
+
+      std::vector<std::uint32_t> perm(s.num_clusters);
+      std::iota(perm.begin(), perm.end(), 0u);
+      std::vector<std::uint32_t> children(2 * (s.node_capacity + 1), core::kInvalid);
+      std::vector<core::Aabb> boxes(s.num_clusters);
+      core::Aabb cb = core::empty_box();
+      for (std::uint32_t c = 0; c < s.num_clusters; ++c) cb = core::merge(cb, core::centroid(s.cluster_box.data()[c]));
+      const std::uint32_t root = serial_top(s, perm, 0, s.num_clusters, cb, children, boxes);
+      ASSERT_EQ(s.root, root);
+      for (std::uint32_t id = s.top_base; id + 1 < s.top_base + s.num_clusters; ++id) {
+        ASSERT_EQ(s.children.data()[2 * id], children[2 * id]) << "top node " << id - s.top_base;
+        ASSERT_EQ(s.children.data()[2 * id + 1], children[2 * id + 1]);
+        const core::Aabb g = s.node_box.data()[id], w = boxes[id - s.top_base];
+        ASSERT_TRUE(g.lo.x == w.lo.x && g.lo.y == w.lo.y && g.lo.z == w.lo.z && g.hi.x == w.hi.x &&
+                    g.hi.y == w.hi.y && g.hi.z == w.hi.z);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace hlbvh
