@@ -8,12 +8,6 @@
 
 namespace hlbvh::pipeline {
 
-template <class B, class Key>
-TreeView tree_view(BuildState<B, Key>& s) {
-  return TreeView{s.children.data(), s.node_box.data(), s.node_sub.data(), s.leaf_count.data(),
-                  s.sorted_boxes.data(), s.top_base, s.params.cost, s.area_scale};
-}
-
 /// Runs update() over the levels of a level list, deepest first.
 template <class B>
 void update_levels_bottom_up(B& be, const TreeView& tv, const std::uint32_t* levels,

@@ -8,6 +8,7 @@
 #include "core/sah_bins.hpp"
 #include "core/subtree.hpp"
 #include "hlbvh/node.hpp"
+#include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
 
@@ -51,7 +52,7 @@ struct BuildState {
   Buf<std::uint32_t> children;   // two references per inner node (core/refs.hpp)
   Buf<core::Aabb> node_box;
   Buf<core::Subtree> node_sub;
-  Buf<std::uint8_t> small_root;  // 1 for the root of a top-level subtree finished in one thread
+  Buf<std::uint8_t> parallel;    // 1 for a node visited by a level pass, 0 for one built in one thread
   Buf<std::uint32_t> leaf_count; // by first sorted slot of a leaf
   Buf<std::uint32_t> external;   // cluster roots [0, C), then the tree root at C
 
@@ -73,5 +74,11 @@ struct BuildState {
   Buf<std::uint32_t> out_prims;
   std::uint32_t out_node_count = 0;
 };
+
+template <class B, class Key>
+TreeView tree_view(BuildState<B, Key>& s) {
+  return TreeView{s.children.data(), s.node_box.data(), s.node_sub.data(), s.leaf_count.data(),
+                  s.sorted_boxes.data(), s.top_base, s.params.cost, s.area_scale};
+}
 
 }  // namespace hlbvh::pipeline

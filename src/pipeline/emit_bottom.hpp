@@ -3,16 +3,17 @@
 // search and pushes its two children to the next queue. Where the bits run out (a run of equal
 // codes) the range is split at the spatial median of its own centroid bounds instead, which is
 // the Morton split of a grid fitted to that range. A single primitive becomes a leaf, and so do
-// primitives at one point that fit in a leaf (more are split by count).
+// primitives at one point that fit in a leaf (more are split by count). Tasks of at most
+// kSerialBottomTask primitives build their whole subtree in one thread, boxes included: the last
+// levels hold most nodes, and this keeps them in cache and out of the level loop.
 #pragma once
 
 #include <utility>
 
 #include "core/emit.hpp"
-#include "core/refs.hpp"
-#include "core/split_search.hpp"
-#include "core/split_equal.hpp"
+#include "pipeline/bottom_split.hpp"
 #include "pipeline/build_state.hpp"
+#include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
 
@@ -30,8 +31,8 @@ void allocate_nodes(B& be, BuildState<B, Key>& s) {
   s.children = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(s.node_capacity));
   s.node_box = be.template alloc<core::Aabb>(s.node_capacity);
   s.node_sub = be.template alloc<core::Subtree>(s.node_capacity);
-  s.small_root = be.template alloc<std::uint8_t>(s.node_capacity);
-  be.fill(s.small_root.data(), s.node_capacity, std::uint8_t{0});
+  s.parallel = be.template alloc<std::uint8_t>(s.node_capacity);
+  be.fill(s.parallel.data(), s.node_capacity, std::uint8_t{0});
   s.leaf_count = be.template alloc<std::uint32_t>(n);
   s.external = be.template alloc<std::uint32_t>(c + 1);
 }
@@ -56,11 +57,10 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   const Key* codes = s.codes.data();
   std::uint32_t* ids = s.sorted.data();
   core::Aabb* boxes = s.sorted_boxes.data();
-  std::uint32_t* children = s.children.data();
   std::uint32_t* external = s.external.data();
-  std::uint32_t* leaf_count = s.leaf_count.data();
   std::uint32_t* levels = s.bottom_levels.data();
-  const std::uint32_t max_leaf = s.params.cost.max_leaf_size;
+  std::uint8_t* parallel = s.parallel.data();
+  const TreeView tv = tree_view(s);
 
   // Step: one queue launch per level until no task is left.
   std::uint32_t count = s.num_clusters;
@@ -74,25 +74,16 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
         [=] HLBVH_LAMBDA(std::uint32_t i) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
-          const std::uint32_t size = t.end - t.begin;
-          std::uint32_t split = 0;
-          if (size > 1) {
-            const core::SplitChoice sc = core::choose_bit_split(codes, t.begin, t.end);
-            if (sc.found)
-              split = sc.split;
-            else
-              split = core::split_equal_codes(ids, boxes, t.begin, t.end);
-            if (split == 0 && size > max_leaf) split = t.begin + size / 2;  // one point: by count
-          }
-          if (split == 0) {
-            leaf_count[t.begin] = size;
-            core::store_ref(t.slot, core::leaf_ref(t.begin), children, external);
-            level[i] = core::kInvalid;
+          level[i] = core::kInvalid;
+          if (t.end - t.begin <= kSerialBottomTask) {
+            build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end);
             return out;
           }
-          const std::uint32_t id = split - 1;
-          core::store_ref(t.slot, id, children, external);
+          const std::uint32_t split = bottom_split(codes, ids, boxes, t.begin, t.end, tv.cost.max_leaf_size);
+          const std::uint32_t id = make_bottom_node(tv, external, t.slot, t.begin, t.end, split);
+          if (id == core::kInvalid) return out;
           level[i] = id;
+          parallel[id] = 1;
           out.push(BottomTask{core::child_slot(id, 0), t.begin, split});
           out.push(BottomTask{core::child_slot(id, 1), split, t.end});
           return out;

@@ -96,7 +96,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   auto queue_b = be.template alloc<TopTask>(C);
   s.top_levels = be.template alloc<std::uint32_t>(C);
   const TopView v{tree_view(s),         perm.data(),        s.cluster_box.data(), s.cluster_prims.data(),
-                  s.external.data(),    s.small_root.data(), nb};
+                  s.external.data(),    nb};
   std::uint32_t* pm = perm.data();
   be.for_each(C, [=] HLBVH_LAMBDA(std::uint32_t i) { pm[i] = i; });
 
@@ -241,6 +241,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     // Step: the nodes of the large tasks, and their children into the next queue.
     const std::uint32_t level_base = s.top_level_offsets.back();
     std::uint32_t* level = s.top_levels.data() + level_base;
+    std::uint8_t* parallel = s.parallel.data();
     count = be.template push_queue<TopTask, 2>(
         tasks,
         [=] HLBVH_LAMBDA(std::uint32_t i) {
@@ -255,6 +256,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
           v.link(t.slot, id);
           v.tree.node_box[id] = d.box;
           level[i] = id;
+          parallel[id] = 1;
           const std::uint32_t lo[2] = {t.begin, m}, hi[2] = {m, t.end};
           for (std::uint32_t side = 0; side < 2; ++side) {
             if (hi[side] - lo[side] == 1)

@@ -7,6 +7,7 @@
 #include "hlbvh/node.hpp"
 #include "pipeline/bounds.hpp"
 #include "pipeline/build_state.hpp"
+#include "pipeline/bottom_split.hpp"
 #include "pipeline/top_small.hpp"
 
 namespace hlbvh::pipeline {
@@ -19,7 +20,7 @@ struct LayoutView {
   std::uint32_t* prims;
   const std::uint32_t* sorted;   // compact primitive of each sorted slot
   const std::uint32_t* orig;     // input index of each compact primitive (null: identity)
-  const std::uint8_t* small_root;
+  const std::uint8_t* parallel;  // 1: visited by a level pass; 0: by whoever visits its parent
 
   HLBVH_HD static Node make_node(const core::Aabb& b, std::uint32_t a, std::uint32_t w) {
     return Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
@@ -63,17 +64,22 @@ struct LayoutView {
     assign(r, rdfs, offset + prims_of(l));
   }
 
-  /// A top-level subtree that one thread built, visited by one thread.
-  HLBVH_HD void visit_small_subtree(std::uint32_t root) const {
-    std::uint32_t stack[kSmallTopTask];
+  /// Visits the nodes below `id` that no level pass visits (those built in one thread), in
+  /// this thread. Their depth is bounded (a small top task over small bottom tasks).
+  HLBVH_HD void visit_serial_children(std::uint32_t id) const {
+    constexpr int kStack = 2 * (kSmallTopTask + kSerialBottomTask);
+    std::uint32_t stack[kStack];
     int sp = 0;
-    stack[sp++] = root;
+    for (int side = 1; side >= 0; --side) {
+      const std::uint32_t c = tree.children[2 * id + side];
+      if (!core::is_leaf_ref(c) && !parallel[c]) stack[sp++] = c;
+    }
     while (sp > 0) {
-      const std::uint32_t id = stack[--sp];
-      visit(id);
-      for (int side = 0; side < 2; ++side) {
-        const std::uint32_t c = tree.children[2 * id + side];
-        if (tree.is_top(c)) stack[sp++] = c;
+      const std::uint32_t x = stack[--sp];
+      visit(x);
+      for (int side = 1; side >= 0; --side) {
+        const std::uint32_t c = tree.children[2 * x + side];
+        if (!core::is_leaf_ref(c) && !parallel[c]) stack[sp++] = c;
       }
     }
   }
@@ -81,18 +87,14 @@ struct LayoutView {
 
 template <class B>
 void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* levels,
-                           const std::vector<std::uint32_t>& offsets, bool top) {
+                           const std::vector<std::uint32_t>& offsets) {
   for (std::size_t l = 0; l + 1 < offsets.size(); ++l) {
     const std::uint32_t* level = levels + offsets[l];
     be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
       const std::uint32_t id = level[i];
       if (id == core::kInvalid) return;
       lv.visit(id);
-      if (!top) return;
-      for (int side = 0; side < 2; ++side) {
-        const std::uint32_t c = lv.tree.children[2 * id + side];
-        if (lv.tree.is_top(c) && lv.small_root[c]) lv.visit_small_subtree(c);
-      }
+      lv.visit_serial_children(id);
     });
   }
 }
@@ -106,17 +108,21 @@ void finalize(B& be, BuildState<B, Key>& s) {
   s.node_dfs = be.template alloc<std::uint32_t>(s.node_capacity);
   s.node_offset = be.template alloc<std::uint32_t>(s.node_capacity);
   const LayoutView lv{tree_view(s), s.node_dfs.data(), s.node_offset.data(), s.out_nodes.data(),
-                      s.out_prims.data(), s.sorted.data(), s.orig.data(), s.small_root.data()};
+                      s.out_prims.data(), s.sorted.data(), s.orig.data(), s.parallel.data()};
 
-  // Step: the root is output node 0 and starts at slot 0.
-  const bool small_top_root = lv.tree.is_top(root) && be.read(s.small_root.data() + root) != 0;
+  // Step: the root is output node 0 and starts at slot 0; if one thread built it, that thread's
+  // subtree is visited here.
+  const bool serial_root = !core::is_leaf_ref(root) && be.read(s.parallel.data() + root) == 0;
   be.for_each(1, [=] HLBVH_LAMBDA(std::uint32_t) {
     lv.assign(root, 0u, 0u);
-    if (small_top_root) lv.visit_small_subtree(root);
+    if (serial_root) {
+      lv.visit(root);
+      lv.visit_serial_children(root);
+    }
   });
   // Step: the top level, then the bottom level, each from its first level down.
-  visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets, true);
-  visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets, false);
+  visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets);
+  visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets);
 }
 
 }  // namespace hlbvh::pipeline

@@ -1,11 +1,10 @@
-// A top-level task small enough for one thread: the whole binned-SAH subtree over its clusters
-// built serially, in the spirit of the seed's small tasks finished inside one block.
+// A top-level task small enough for one thread: its whole subtree built serially, in the spirit
+// of the seed's small tasks finished inside one block.
 #pragma once
 
 #include <cstdint>
 
 #include "core/refs.hpp"
-#include "core/sah_bins.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -28,7 +27,6 @@ struct TopView {
   const core::Aabb* cluster_box;
   const std::uint32_t* cluster_prims;
   std::uint32_t* external;           // cluster roots [0, C), tree root at C
-  std::uint8_t* small_root;
   int bins;
 
   HLBVH_HD void link(std::uint32_t slot, std::uint32_t ref) const {
@@ -38,67 +36,100 @@ struct TopView {
   HLBVH_HD std::uint32_t node_id(std::uint32_t m) const { return tree.top_base + m - 1; }
 };
 
+/// The whole subtree of a small task in one thread, with a full-sweep SAH (every split position
+/// along each axis of the centroid-sorted clusters): better than bins at this size, and cheap,
+/// since each axis is sorted once and partitions keep the order.
 HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::uint32_t begin,
                                      std::uint32_t end) {
+  constexpr std::uint32_t K = kSmallTopTask;
+  const std::uint32_t k = end - begin;
+  std::uint32_t cid[K], weight[K];
+  core::Aabb box[K];
+  core::Vec3 cen[K];
+  std::uint8_t ord[3][K], tmp[K], left[K];
+  for (std::uint32_t j = 0; j < k; ++j) {
+    cid[j] = v.perm[begin + j];
+    box[j] = v.cluster_box[cid[j]];
+    cen[j] = core::centroid(box[j]);
+    weight[j] = v.cluster_prims[cid[j]];
+  }
+  // Step: sort the clusters along each axis (insertion sort; ties keep the permutation order).
+  for (int a = 0; a < 3; ++a) {
+    for (std::uint32_t j = 0; j < k; ++j) {
+      std::uint32_t i = j;
+      const float c = core::get(cen[j], a);
+      while (i > 0 && core::get(cen[ord[a][i - 1]], a) > c) {
+        ord[a][i] = ord[a][i - 1];
+        --i;
+      }
+      ord[a][i] = static_cast<std::uint8_t>(j);
+    }
+  }
+
   struct Frame {
-    std::uint32_t slot, begin, end;
+    std::uint32_t slot, begin, end;  // range of positions in the sorted orders
   };
-  Frame stack[kSmallTopTask];
-  std::uint32_t created[kSmallTopTask];
-  std::uint32_t tmp[kSmallTopTask];
-  core::Bin bins[3 * core::kMaxBins];
+  Frame stack[K];
+  std::uint32_t created[K];
+  float right_area[K];
+  std::uint32_t right_weight[K];
   int sp = 0, nc = 0;
-  stack[sp++] = {slot, begin, end};
+  stack[sp++] = {slot, 0u, k};
   while (sp > 0) {
     const Frame f = stack[--sp];
-    const std::uint32_t k = f.end - f.begin;
-    if (k == 1) {
-      v.link(f.slot, v.external[v.perm[f.begin]]);
+    if (f.end - f.begin == 1) {
+      v.link(f.slot, v.external[cid[ord[0][f.begin]]]);
       continue;
     }
-    // Step: bounds of the boxes and centroids, then bins along all three axes.
-    core::Aabb box = core::empty_box(), cb = core::empty_box();
-    for (std::uint32_t p = f.begin; p < f.end; ++p) {
-      const core::Aabb& b = v.cluster_box[v.perm[p]];
-      box = core::merge(box, b);
-      cb = core::merge(cb, core::centroid(b));
-    }
-    const core::BinFrame frame = core::make_bin_frame(cb, v.bins);
-    for (int i = 0; i < 3 * v.bins; ++i) bins[i] = core::empty_bin();
-    for (std::uint32_t p = f.begin; p < f.end; ++p) {
-      const std::uint32_t c = v.perm[p];
-      const core::Vec3 cen = core::centroid(v.cluster_box[c]);
-      for (int axis = 0; axis < 3; ++axis)
-        core::bin_add(bins[axis * v.bins + core::bin_index(frame, cen, axis)], v.cluster_box[c], cen,
-                      v.cluster_prims[c]);
-    }
-    const core::BinSplit split = core::best_bin_split(bins, v.bins, v.tree.scale);
-
-    // Step: stable partition (order kept, so the result never depends on timing).
-    std::uint32_t nl = k / 2;  // no useful boundary: split by count
-    if (split.valid) {
-      nl = 0;
-      std::uint32_t nr = 0;
-      for (std::uint32_t p = f.begin; p < f.end; ++p) {
-        const std::uint32_t c = v.perm[p];
-        if (core::bin_index(frame, core::centroid(v.cluster_box[c]), split.axis) <= split.bin) tmp[nl++] = c;
+    // Step: the cheapest split position over the three axes (ties: lower axis, lower position).
+    int best_axis = 0;
+    std::uint32_t best_pos = 0;
+    float best_cost = 0.0f;
+    core::Aabb node = core::empty_box();
+    for (int a = 0; a < 3; ++a) {
+      core::Aabb acc = core::empty_box();
+      std::uint32_t w = 0;
+      for (std::uint32_t i = f.end - 1; i > f.begin; --i) {
+        acc = core::merge(acc, box[ord[a][i]]);
+        w += weight[ord[a][i]];
+        right_area[i] = core::half_area(acc, v.tree.scale);
+        right_weight[i] = w;
       }
-      for (std::uint32_t p = f.begin; p < f.end; ++p) {
-        const std::uint32_t c = v.perm[p];
-        if (core::bin_index(frame, core::centroid(v.cluster_box[c]), split.axis) > split.bin) tmp[nl + nr++] = c;
+      acc = core::empty_box();
+      w = 0;
+      for (std::uint32_t i = f.begin; i + 1 < f.end; ++i) {
+        acc = core::merge(acc, box[ord[a][i]]);
+        w += weight[ord[a][i]];
+        const float cost = static_cast<float>(w) * core::half_area(acc, v.tree.scale) +
+                           static_cast<float>(right_weight[i + 1]) * right_area[i + 1];
+        if (best_pos == 0 || cost < best_cost) {
+          best_cost = cost;
+          best_axis = a;
+          best_pos = i + 1;
+        }
       }
-      for (std::uint32_t j = 0; j < k; ++j) v.perm[f.begin + j] = tmp[j];
+      if (a == 0) node = core::merge(acc, box[ord[0][f.end - 1]]);
     }
-    const std::uint32_t m = f.begin + nl;
-    const std::uint32_t id = v.node_id(m);
+    // Step: the other two orders follow the chosen side of each cluster, stably.
+    for (std::uint32_t i = f.begin; i < f.end; ++i) left[ord[best_axis][i]] = i < best_pos ? 1 : 0;
+    for (int a = 0; a < 3; ++a) {
+      if (a == best_axis) continue;
+      std::uint32_t nl = 0, nr = best_pos - f.begin;
+      for (std::uint32_t i = f.begin; i < f.end; ++i) {
+        const std::uint8_t j = ord[a][i];
+        tmp[left[j] ? nl++ : nr++] = j;
+      }
+      for (std::uint32_t i = f.begin; i < f.end; ++i) ord[a][i] = tmp[i - f.begin];
+    }
+    const std::uint32_t id = v.node_id(begin + best_pos);
     v.link(f.slot, id);
-    v.tree.node_box[id] = box;
-    if (nc == 0) v.small_root[id] = 1;
+    v.tree.node_box[id] = node;
     created[nc++] = id;
-    stack[sp++] = {core::child_slot(id, 1), m, f.end};
-    stack[sp++] = {core::child_slot(id, 0), f.begin, m};
+    stack[sp++] = {core::child_slot(id, 1), best_pos, f.end};
+    stack[sp++] = {core::child_slot(id, 0), f.begin, best_pos};
   }
-  // Step: subtrees bottom-up; children were created after their parents.
+  // Step: the final order of the clusters, and subtrees bottom-up (children come after parents).
+  for (std::uint32_t j = 0; j < k; ++j) v.perm[begin + j] = cid[ord[0][j]];
   for (int j = nc - 1; j >= 0; --j) v.tree.update(created[j], false);
 }
 

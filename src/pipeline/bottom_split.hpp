@@ -1,0 +1,66 @@
+// Where a bottom-level task splits: the seed's spatial median over Morton bits, with the
+// fall-backs for runs of equal codes. Shared by the queue path and the one-thread path.
+#pragma once
+
+#include <cstdint>
+
+#include "core/split_equal.hpp"
+#include "core/split_search.hpp"
+#include "core/refs.hpp"
+#include "pipeline/tree_view.hpp"
+
+namespace hlbvh::pipeline {
+
+/// Tasks of at most this many primitives finish their whole subtree in one thread.
+inline constexpr std::uint32_t kSerialBottomTask = 32;
+
+/// The first index of the right child, or 0 when [begin, end) becomes one leaf.
+template <class Key>
+HLBVH_HD inline std::uint32_t bottom_split(const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
+                                           std::uint32_t begin, std::uint32_t end, std::uint32_t max_leaf) {
+  const std::uint32_t size = end - begin;
+  if (size <= 1) return 0u;
+  const core::SplitChoice sc = core::choose_bit_split(codes, begin, end);
+  std::uint32_t split = sc.found ? sc.split : core::split_equal_codes(ids, boxes, begin, end);
+  if (split == 0 && size > max_leaf) split = begin + size / 2;  // all at one point: by count
+  return split;
+}
+
+/// Makes the node of a task: a leaf, or inner node split - 1 linked into its slot.
+HLBVH_HD inline std::uint32_t make_bottom_node(const TreeView& tv, std::uint32_t* external, std::uint32_t slot,
+                                               std::uint32_t begin, std::uint32_t end, std::uint32_t split) {
+  if (split == 0) {
+    tv.leaf_count[begin] = end - begin;
+    core::store_ref(slot, core::leaf_ref(begin), tv.children, external);
+    return core::kInvalid;
+  }
+  core::store_ref(slot, split - 1, tv.children, external);
+  return split - 1;
+}
+
+/// The whole subtree of a small task, in one thread: splits top-down, then boxes and SAH
+/// subtrees bottom-up while the primitives are still in cache.
+template <class Key>
+HLBVH_HD inline void build_small_bottom(const TreeView& tv, const Key* codes, std::uint32_t* ids,
+                                        core::Aabb* boxes, std::uint32_t* external, std::uint32_t slot,
+                                        std::uint32_t begin, std::uint32_t end) {
+  struct Frame {
+    std::uint32_t slot, begin, end;
+  };
+  Frame stack[kSerialBottomTask];
+  std::uint32_t created[kSerialBottomTask];
+  int sp = 0, nc = 0;
+  stack[sp++] = {slot, begin, end};
+  while (sp > 0) {
+    const Frame f = stack[--sp];
+    const std::uint32_t split = bottom_split(codes, ids, boxes, f.begin, f.end, tv.cost.max_leaf_size);
+    const std::uint32_t id = make_bottom_node(tv, external, f.slot, f.begin, f.end, split);
+    if (id == core::kInvalid) continue;
+    created[nc++] = id;
+    stack[sp++] = {core::child_slot(id, 1), split, f.end};
+    stack[sp++] = {core::child_slot(id, 0), f.begin, split};
+  }
+  for (int j = nc - 1; j >= 0; --j) tv.update(created[j], true);
+}
+
+}  // namespace hlbvh::pipeline
