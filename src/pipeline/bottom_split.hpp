@@ -14,14 +14,21 @@ namespace hlbvh::pipeline {
 /// Tasks of at most this many primitives finish their whole subtree in one thread.
 inline constexpr std::uint32_t kSerialBottomTask = 32;
 
-/// The first index of the right child, or 0 when [begin, end) becomes one leaf.
+/// The first index of the right child, or 0 when [begin, end) becomes one leaf. `same_point`
+/// says the centroids of the range are known to coincide; it is set when that is found, so the
+/// children of a count split do not look again.
 template <class Key>
 HLBVH_HD inline std::uint32_t bottom_split(const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
-                                           std::uint32_t begin, std::uint32_t end, std::uint32_t max_leaf) {
+                                           std::uint32_t begin, std::uint32_t end, std::uint32_t max_leaf,
+                                           bool& same_point) {
   const std::uint32_t size = end - begin;
   if (size <= 1) return 0u;
-  const core::SplitChoice sc = core::choose_bit_split(codes, begin, end);
-  std::uint32_t split = sc.found ? sc.split : core::split_equal_codes(ids, boxes, begin, end);
+  std::uint32_t split = 0;
+  if (!same_point) {
+    const core::SplitChoice sc = core::choose_bit_split(codes, begin, end);
+    split = sc.found ? sc.split : core::split_equal_codes(ids, boxes, begin, end);
+    same_point = split == 0;
+  }
   if (split == 0 && size > max_leaf) split = begin + size / 2;  // all at one point: by count
   return split;
 }
@@ -43,22 +50,23 @@ HLBVH_HD inline std::uint32_t make_bottom_node(const TreeView& tv, std::uint32_t
 template <class Key>
 HLBVH_HD inline void build_small_bottom(const TreeView& tv, const Key* codes, std::uint32_t* ids,
                                         core::Aabb* boxes, std::uint32_t* external, std::uint32_t slot,
-                                        std::uint32_t begin, std::uint32_t end) {
+                                        std::uint32_t begin, std::uint32_t end, bool same_point) {
   struct Frame {
     std::uint32_t slot, begin, end;
+    bool same_point;
   };
   Frame stack[kSerialBottomTask];
   std::uint32_t created[kSerialBottomTask];
   int sp = 0, nc = 0;
-  stack[sp++] = {slot, begin, end};
+  stack[sp++] = {slot, begin, end, same_point};
   while (sp > 0) {
-    const Frame f = stack[--sp];
-    const std::uint32_t split = bottom_split(codes, ids, boxes, f.begin, f.end, tv.cost.max_leaf_size);
+    Frame f = stack[--sp];
+    const std::uint32_t split = bottom_split(codes, ids, boxes, f.begin, f.end, tv.cost.max_leaf_size, f.same_point);
     const std::uint32_t id = make_bottom_node(tv, external, f.slot, f.begin, f.end, split);
     if (id == core::kInvalid) continue;
     created[nc++] = id;
-    stack[sp++] = {core::child_slot(id, 1), split, f.end};
-    stack[sp++] = {core::child_slot(id, 0), f.begin, split};
+    stack[sp++] = {core::child_slot(id, 1), split, f.end, f.same_point};
+    stack[sp++] = {core::child_slot(id, 0), f.begin, split, f.same_point};
   }
   for (int j = nc - 1; j >= 0; --j) tv.update(created[j], true);
 }

@@ -21,6 +21,7 @@ struct BottomTask {
   std::uint32_t slot;  // where the reference to this node goes (core/refs.hpp)
   std::uint32_t begin;
   std::uint32_t end;
+  std::uint32_t same_point;  // 1: every centroid of the range is known to be the same point
 };
 
 template <class B, class Key>
@@ -51,7 +52,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   BottomTask* next = queue_b.data();
   const std::uint32_t* cb = s.cluster_begin.data();
   be.for_each(s.num_clusters, [=] HLBVH_LAMBDA(std::uint32_t c) {
-    cur[c] = BottomTask{core::external_slot(c), cb[c], cb[c + 1]};
+    cur[c] = BottomTask{core::external_slot(c), cb[c], cb[c + 1], 0u};
   });
 
   const Key* codes = s.codes.data();
@@ -76,16 +77,19 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
           if (t.end - t.begin <= kSerialBottomTask) {
-            build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end);
+            build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);
             return out;
           }
-          const std::uint32_t split = bottom_split(codes, ids, boxes, t.begin, t.end, tv.cost.max_leaf_size);
+          bool same_point = t.same_point != 0;
+          const std::uint32_t split =
+              bottom_split(codes, ids, boxes, t.begin, t.end, tv.cost.max_leaf_size, same_point);
           const std::uint32_t id = make_bottom_node(tv, external, t.slot, t.begin, t.end, split);
           if (id == core::kInvalid) return out;
           level[i] = id;
           parallel[id] = 1;
-          out.push(BottomTask{core::child_slot(id, 0), t.begin, split});
-          out.push(BottomTask{core::child_slot(id, 1), split, t.end});
+          const std::uint32_t flag = same_point ? 1u : 0u;
+          out.push(BottomTask{core::child_slot(id, 0), t.begin, split, flag});
+          out.push(BottomTask{core::child_slot(id, 1), split, t.end, flag});
           return out;
         },
         next);

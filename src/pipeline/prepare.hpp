@@ -3,16 +3,24 @@
 
 #include <cstdint>
 
-#include "core/atomics.hpp"
 #include "core/refs.hpp"
 #include "pipeline/build_state.hpp"
 
 namespace hlbvh::pipeline {
 
-struct SceneBounds {
+/// What one pass over the input learns: bounds of the valid boxes and of their centroids, how
+/// many are valid, and the first primitive with an index out of range.
+struct PrepareSummary {
   core::Aabb box;
   core::Aabb cbox;
+  std::uint32_t valid;
+  std::uint32_t first_bad;
 };
+
+HLBVH_HD inline PrepareSummary merge_summaries(const PrepareSummary& a, const PrepareSummary& b) {
+  return {core::merge(a.box, b.box), core::merge(a.cbox, b.cbox), a.valid + b.valid,
+          a.first_bad < b.first_bad ? a.first_bad : b.first_bad};
+}
 
 /// Returns the first primitive with an index out of range, or kInvalid. Primitives with a
 /// non-finite coordinate (or an inverted box) are excluded; -0 becomes +0 so bounds are exact.
@@ -22,35 +30,42 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
   s.input_count = m;
   auto boxes = be.template alloc<core::Aabb>(m);
   auto valid = be.template alloc<std::uint32_t>(m);
-  auto first_bad = be.template alloc<std::uint32_t>(1);
-  be.write(first_bad.data(), core::kInvalid);
   core::Aabb* bx = boxes.data();
   std::uint32_t* ok = valid.data();
-  std::uint32_t* bad = first_bad.data();
 
-  // Step: one box per primitive, with its validity.
-  be.for_each(m, [=] HLBVH_LAMBDA(std::uint32_t i) {
-    if (!src.indices_ok(i)) {
-      core::atomic_min(bad, i);
-      ok[i] = 0;
-      return;
-    }
-    core::Aabb b;
-    const bool finite = src.box(i, b);
-    b.lo = {core::canonical_zero(b.lo.x), core::canonical_zero(b.lo.y), core::canonical_zero(b.lo.z)};
-    b.hi = {core::canonical_zero(b.hi.x), core::canonical_zero(b.hi.y), core::canonical_zero(b.hi.z)};
-    bx[i] = b;
-    ok[i] = finite ? 1u : 0u;
-  });
-  const std::uint32_t bad_index = be.read(bad);
-  if (bad_index != core::kInvalid) return bad_index;
+  // Step: one pass writes each box and its validity and reduces the bounds (the backends run
+  // the map exactly once per index, so it may write).
+  const PrepareSummary sum = be.reduce(
+      m, PrepareSummary{core::empty_box(), core::empty_box(), 0u, core::kInvalid},
+      [=] HLBVH_LAMBDA(std::uint32_t i) {
+        PrepareSummary r{core::empty_box(), core::empty_box(), 0u, core::kInvalid};
+        if (!src.indices_ok(i)) {
+          ok[i] = 0;
+          r.first_bad = i;
+          return r;
+        }
+        core::Aabb b;
+        const bool finite = src.box(i, b);
+        b.lo = {core::canonical_zero(b.lo.x), core::canonical_zero(b.lo.y), core::canonical_zero(b.lo.z)};
+        b.hi = {core::canonical_zero(b.hi.x), core::canonical_zero(b.hi.y), core::canonical_zero(b.hi.z)};
+        bx[i] = b;
+        ok[i] = finite ? 1u : 0u;
+        if (finite) {
+          const core::Vec3 c = core::centroid(b);
+          r = {b, {c, c}, 1u, core::kInvalid};
+        }
+        return r;
+      },
+      [] HLBVH_LAMBDA(const PrepareSummary& a, const PrepareSummary& b) { return merge_summaries(a, b); });
+  if (sum.first_bad != core::kInvalid) return sum.first_bad;
 
   // Step: compact the valid primitives (skipped when none is excluded, the common case).
-  auto slot = be.template alloc<std::uint32_t>(m);
-  s.n = be.exclusive_scan(ok, slot.data(), m);
+  s.n = sum.valid;
   if (s.n == m) {
     s.boxes = std::move(boxes);
   } else {
+    auto slot = be.template alloc<std::uint32_t>(m);
+    be.exclusive_scan(ok, slot.data(), m);
     s.boxes = be.template alloc<core::Aabb>(s.n);
     s.orig = be.template alloc<std::uint32_t>(s.n);
     core::Aabb* cb = s.boxes.data();
@@ -63,21 +78,9 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
       }
     });
   }
-
-  // Step: scene bounds and centroid bounds in one reduction (min/max: exact in any order).
-  const core::Aabb* vb = s.boxes.data();
-  const SceneBounds bounds = be.reduce(
-      s.n, SceneBounds{core::empty_box(), core::empty_box()},
-      [=] HLBVH_LAMBDA(std::uint32_t i) {
-        const core::Vec3 c = core::centroid(vb[i]);
-        return SceneBounds{vb[i], {c, c}};
-      },
-      [] HLBVH_LAMBDA(const SceneBounds& a, const SceneBounds& b) {
-        return SceneBounds{core::merge(a.box, b.box), core::merge(a.cbox, b.cbox)};
-      });
-  s.scene = bounds.box;
-  s.centroid_bounds = bounds.cbox;
-  s.area_scale = core::make_area_scale(bounds.box);
+  s.scene = sum.box;
+  s.centroid_bounds = sum.cbox;
+  s.area_scale = core::make_area_scale(sum.box);
   return core::kInvalid;
 }
 

@@ -45,7 +45,8 @@ class Backend {
   }
 
   /// Reduction of map(i) with an associative, commutative op whose result is order-independent
-  /// (min, max, integer sums): the same on any thread count.
+  /// (min, max, integer sums): the same on any thread count. map(i) runs exactly once per i, so
+  /// it may also write (a stage can fuse a pass into its reduction).
   template <class T, class Map, class Op>
   [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op) {
     return tbb::parallel_reduce(
