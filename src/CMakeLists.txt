@@ -22,13 +22,26 @@ if(HLBVH_HAVE_CUDA)
   target_include_directories(hlbvh_cuda
     PUBLIC ${PROJECT_SOURCE_DIR}/include
     PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  # --fmad=false: the device must round exactly like the host, for byte-identical trees.
+  # --fmad=false: the device must round exactly like the host, for byte-identical trees (and no
+  # fast math: IEEE division and denormals, nvcc's defaults). The host half of the .cu gets the
+  # host flag too: on aarch64 g++ would otherwise contract into FMA.
   target_compile_options(hlbvh_cuda PRIVATE
-    $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda --expt-relaxed-constexpr --fmad=false>)
-  set_target_properties(hlbvh_cuda PROPERTIES POSITION_INDEPENDENT_CODE ON CUDA_SEPARABLE_COMPILATION OFF)
+    $<$<COMPILE_LANGUAGE:CUDA>:--extended-lambda --expt-relaxed-constexpr --fmad=false
+                               -Xcompiler=${HLBVH_STRICT_FP}>)
+  # C++20 like the host code. CMake before 3.26 does not know nvcc's flag for it: teach it.
+  if(NOT CMAKE_CUDA20_STANDARD_COMPILE_OPTION)
+    set(CMAKE_CUDA20_STANDARD_COMPILE_OPTION "-std=c++20")
+    set(CMAKE_CUDA20_EXTENSION_COMPILE_OPTION "-std=c++20")
+  endif()
+  set_target_properties(hlbvh_cuda PROPERTIES
+    CUDA_STANDARD 20 CUDA_STANDARD_REQUIRED ON CUDA_EXTENSIONS OFF
+    POSITION_INDEPENDENT_CODE ON CUDA_SEPARABLE_COMPILATION OFF)
   target_link_libraries(hlbvh_cuda PUBLIC CUDA::cudart_static)
   target_link_libraries(hlbvh PRIVATE hlbvh_cuda)
   target_compile_definitions(hlbvh PRIVATE HLBVH_WITH_CUDA=1)
+else()
+  # The device API of include/hlbvh/cuda.hpp links and throws InvalidOption.
+  target_sources(hlbvh PRIVATE backend/cuda/cuda_stubs.cpp)
 endif()
 
 # Mesh files through assimp; the CLI, tests and benchmarks use it, the core library does not.

@@ -13,5 +13,11 @@ if(TARGET hlbvh_cli)
   add_dependencies(hlbvh_tests hlbvh_cli)
 endif()
 
+# The CUDA backend's tests use the CUDA runtime (device copies of their input) when it is built.
+if(HLBVH_HAVE_CUDA)
+  target_compile_definitions(hlbvh_tests PRIVATE HLBVH_TESTS_CUDA=1)
+  target_link_libraries(hlbvh_tests PRIVATE CUDA::cudart_static)
+endif()
+
 include(GoogleTest)
 gtest_discover_tests(hlbvh_tests DISCOVERY_TIMEOUT 60)

@@ -5,12 +5,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <numeric>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
 #include "hlbvh/build.hpp"
+#include "hlbvh/errors.hpp"
 #include "hlbvh/file.hpp"
 #include "hlbvh/mesh_io.hpp"
 #include "report.hpp"
@@ -54,6 +56,43 @@ Backend parse_backend(const std::string& name) {
   return Backend::cpu;
 }
 
+// --tile N (hidden, for benchmarks): the mesh replicated N times on a grid before the build, so
+// a small shipped mesh stands in for a GPU-sized scene. Kept here, not in BuildArgs: a test aid.
+int tile_copies = 1;
+
+Mesh tile_mesh(const Mesh& m, int copies) {
+  float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+  for (std::size_t v = 0; v < m.num_vertices(); ++v) {
+    for (int k = 0; k < 3; ++k) {
+      const float x = m.vertices[3 * v + k];
+      lo[k] = v == 0 ? x : std::min(lo[k], x);
+      hi[k] = v == 0 ? x : std::max(hi[k], x);
+    }
+  }
+  const float largest = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-6f});
+  int per_axis = 1;
+  while (per_axis * per_axis * per_axis < copies) ++per_axis;
+  if (static_cast<double>(m.num_vertices()) * copies >= 4294967295.0)
+    throw InvalidOption("--tile " + std::to_string(copies) + ": too many vertices");
+  Mesh out;
+  out.vertices.reserve(m.vertices.size() * static_cast<std::size_t>(copies));
+  out.indices.reserve(m.indices.size() * static_cast<std::size_t>(copies));
+  for (int c = 0; c < copies; ++c) {
+    const int cell[3] = {c % per_axis, (c / per_axis) % per_axis, c / (per_axis * per_axis)};
+    float offset[3];
+    for (int k = 0; k < 3; ++k) {
+      const float extent = hi[k] - lo[k] > 0 ? hi[k] - lo[k] : largest;
+      offset[k] = static_cast<float>(cell[k]) * extent * 1.25f;
+    }
+    for (std::size_t v = 0; v < m.num_vertices(); ++v) {
+      for (int k = 0; k < 3; ++k) out.vertices.push_back(m.vertices[3 * v + k] + offset[k]);
+    }
+    const auto base = static_cast<std::uint32_t>(static_cast<std::size_t>(c) * m.num_vertices());
+    for (const std::uint32_t i : m.indices) out.indices.push_back(base + i);
+  }
+  return out;
+}
+
 Options options_from(const BuildArgs& args) {
   Options o = preset_options(parse_preset(args.preset));
   if (args.threads) o.threads = *args.threads;
@@ -93,6 +132,9 @@ CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
                                 "top Morton bits that define a cluster");
   cmd->add_option_function<int>("--morton-bits", set(args.morton_bits), "30 or 63");
   cmd->add_option_function<int>("--sah-bins", set(args.sah_bins), "SAH bins per axis, 2 to 64");
+  cmd->add_option("--tile", tile_copies, "replicate the mesh N times on a grid before building")
+      ->check(CLI::Range(1, 1000000))
+      ->group("");  // hidden: a benchmark aid
   return cmd;
 }
 
@@ -102,7 +144,8 @@ int run_build(const BuildArgs& args) {
   check_options(options);  // before the load, which can take seconds
 
   const auto t0 = Clock::now();
-  const Mesh mesh = load_mesh(args.mesh);
+  Mesh mesh = load_mesh(args.mesh);
+  if (tile_copies > 1) mesh = tile_mesh(mesh, tile_copies);
   const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 
   const bool sweep = args.builder == "sweep";

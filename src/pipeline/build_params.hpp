@@ -48,18 +48,24 @@ inline BoxSource box_source(const BoxesView& b) {
   return BoxSource{b.lo, b.hi, static_cast<std::uint32_t>(b.count)};
 }
 
-/// Names the first triangle whose vertex index is out of range. `indices` must be host memory.
-[[noreturn]] inline void throw_index_error(const TriangleSource& src, std::uint32_t tri) {
+/// Names triangle `tri`, whose three vertex indices are `idx`, and its first index out of range
+/// (a device backend copies the three indices to the host first).
+[[noreturn]] inline void throw_index_error(std::uint32_t tri, const std::uint32_t (&idx)[3],
+                                           std::uint32_t num_vertices) {
   std::string bad;
   for (int k = 0; k < 3; ++k) {
-    const std::uint32_t v = src.indices[3 * tri + k];
-    if (v >= src.num_vertices) {
-      bad = std::to_string(v);
+    if (idx[k] >= num_vertices) {
+      bad = std::to_string(idx[k]);
       break;
     }
   }
   throw InvalidInput("triangle " + std::to_string(tri) + ": vertex index " + bad +
-                     " out of range (the mesh has " + std::to_string(src.num_vertices) + " vertices)");
+                     " out of range (the mesh has " + std::to_string(num_vertices) + " vertices)");
+}
+/// Names the first triangle whose vertex index is out of range. `indices` must be host memory.
+[[noreturn]] inline void throw_index_error(const TriangleSource& src, std::uint32_t tri) {
+  const std::uint32_t idx[3] = {src.indices[3 * tri], src.indices[3 * tri + 1], src.indices[3 * tri + 2]};
+  throw_index_error(tri, idx, src.num_vertices);
 }
 [[noreturn]] inline void throw_index_error(const BoxSource&, std::uint32_t i) {
   throw InvalidInput("box " + std::to_string(i) + " is invalid");

@@ -154,7 +154,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t p0 = t.begin + (j - cbeg[ti]) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       AtomicBin* tb = gb + static_cast<std::size_t>(rank[ti]) * 3 * nb;
-      if constexpr (CH == 1) {
+      if (CH == 1) {  // not `if constexpr`: nvcc's extended lambdas cannot first-capture there
         const std::uint32_t c = v.perm[p0];
         const core::Vec3 cen = core::centroid(v.cluster_box[c]);
         core::Bin one = core::empty_bin();

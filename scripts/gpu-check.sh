@@ -1,0 +1,162 @@
+#!/usr/bin/env bash
+# The checks that need an NVIDIA GPU, in one run (under 5 minutes on an H100):
+#   1. build with the CUDA backend for sm_90 into build-gpu/ (HLBVH_GPU_SKIP_BUILD=1 reuses it),
+#   2. the GPU tests (hlbvh_tests --gtest_filter='Cuda*': every tree equal to the CPU's, byte for byte),
+#   3. compute-sanitizer memcheck, racecheck, synccheck and initcheck on the CLI building the bunny,
+#   4. --backend cpu|cuda|auto reaches Options::backend,
+#   5. timings with the CLI (--backend cuda --repeat 20 --json) of the shipped bunny, every mesh in
+#      ./.meshes/ (an ignored folder: put larger meshes there) and a ~12M-triangle scene (the bunny
+#      tiled 173 times with --tile), each also built on the CPU and the saved files compared (cmp),
+#   6. a table: mesh, triangles, stage ms, total ms, Mtris/s, peak device bytes per triangle, GPU==CPU.
+# Fails clearly when there is no GPU, and at the end when any tree differs.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+build=${HLBVH_GPU_BUILD_DIR:-build-gpu}
+tile=${HLBVH_GPU_TILE:-173}   # 173 x 69,666 bunny triangles = 12.05M
+repeat=${HLBVH_GPU_REPEAT:-20}
+
+die() {
+  echo "gpu-check: FAILED: $*" >&2
+  exit 1
+}
+step() { echo; echo "== $*"; }
+
+if ! command -v nvcc >/dev/null && [ -x /usr/local/cuda/bin/nvcc ]; then export PATH=/usr/local/cuda/bin:$PATH; fi
+if command -v nvidia-smi >/dev/null; then
+  nvidia-smi -L >/dev/null 2>&1 || die "nvidia-smi finds no GPU: this check needs an NVIDIA GPU"
+  nvidia-smi -L
+else
+  echo "gpu-check: nvidia-smi not found; the CLI will tell whether a device is usable"
+fi
+
+# ---------------------------------------------------------------------------------------------
+step "build ($build, sm_90)"
+if [ "${HLBVH_GPU_SKIP_BUILD:-0}" != 1 ]; then
+  command -v nvcc >/dev/null || die "nvcc not found: the CUDA backend cannot be built"
+  bash scripts/install-deps.sh || echo "gpu-check: could not install missing packages; trying the build anyway"
+  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 \
+    -DHLBVH_BENCH=OFF >/dev/null
+  grep -q 'hlbvh_cuda' "$build/build.ninja" || die "the CUDA backend was not configured (nvcc not found by CMake?)"
+  cmake --build "$build" -j "$(nproc)" --target hlbvh_cli hlbvh_tests
+fi
+cli=$root/$build/tools/hlbvh
+tests=$root/$build/tests/hlbvh_tests
+[ -x "$cli" ] && [ -x "$tests" ] || die "$cli or $tests missing"
+bunny=$root/scenes/bunny.ply
+out=$root/$build/gpu-check
+rm -rf "$out"
+mkdir -p "$out"
+
+# A device the library can use, or a clear stop.
+if ! "$cli" build "$bunny" --backend cuda >"$out/probe.txt" 2>&1; then
+  cat "$out/probe.txt" >&2
+  die "the CUDA backend cannot run here (no usable GPU?)"
+fi
+
+# ---------------------------------------------------------------------------------------------
+step "GPU tests"
+"$tests" --gtest_filter='Cuda*' >"$out/tests.txt" 2>&1 || { grep -B2 -A20 "FAILED\|Failure" "$out/tests.txt" | head -200 >&2; die "GPU tests (full log: $out/tests.txt)"; }
+grep -E "^\[==========\]|^\[  PASSED|^\[  SKIPPED \] [0-9]" "$out/tests.txt" || true
+if grep -q "no CUDA device: GPU test skipped" "$out/tests.txt"; then die "GPU tests skipped although a device was found"; fi
+
+# ---------------------------------------------------------------------------------------------
+step "compute-sanitizer"
+sanitizer=$(command -v compute-sanitizer || true)
+[ -z "$sanitizer" ] && [ -x /usr/local/cuda/bin/compute-sanitizer ] && sanitizer=/usr/local/cuda/bin/compute-sanitizer
+[ -n "$sanitizer" ] || die "compute-sanitizer not found"
+# Each on the CLI building the bunny (a warm-up and one timed build: a few hundred launches);
+# memcheck also on the 63-bit path with 64 bins and leaves of one (other kernels, larger frames),
+# and on the tests that fail allocations on purpose and build on a user stream.
+sanitize() {  # name, then the command
+  local name=$1
+  shift
+  echo "-- $name"
+  timeout 150 "$sanitizer" --error-exitcode 99 "$@" >"$out/sanitizer-$name.txt" 2>&1 ||
+    { tail -40 "$out/sanitizer-$name.txt" >&2; die "compute-sanitizer $name (log: $out/sanitizer-$name.txt)"; }
+  grep -E "ERROR SUMMARY|RACECHECK SUMMARY" "$out/sanitizer-$name.txt" || true
+}
+sanitize memcheck --tool memcheck "$cli" build "$bunny" --backend cuda
+sanitize memcheck-63bit --tool memcheck "$cli" build "$bunny" --backend cuda --morton-bits 63 --sah-bins 64 \
+  --max-leaf-size 1
+sanitize memcheck-tests --tool memcheck "$tests" \
+  --gtest_filter='CudaTest.OutOfMemoryThrowsAndFreesEverything:CudaTest.DeviceBoxesOnAUserStream'
+sanitize racecheck --tool racecheck "$cli" build "$bunny" --backend cuda
+sanitize synccheck --tool synccheck "$cli" build "$bunny" --backend cuda
+sanitize initcheck --tool initcheck "$cli" build "$bunny" --backend cuda
+
+# ---------------------------------------------------------------------------------------------
+step "--backend reaches Options::backend"
+for b in cpu cuda auto; do
+  got=$("$cli" build "$bunny" --backend "$b" --json | python3 -c 'import json,sys; print(json.load(sys.stdin)["backend"])')
+  want=$b
+  [ "$b" = auto ] && want=cuda
+  echo "--backend $b -> stats.backend $got"
+  [ "$got" = "$want" ] || die "--backend $b built on $got, expected $want"
+done
+
+# ---------------------------------------------------------------------------------------------
+step "timings (--repeat $repeat) and GPU == CPU"
+# name|file|extra CLI arguments
+cases=("bunny|$bunny|")
+shopt -s nullglob
+for f in "$root"/.meshes/*; do
+  [ -f "$f" ] && cases+=("$(basename "$f")|$f|")
+done
+shopt -u nullglob
+cases+=("bunny x$tile (tiled)|$bunny|--tile $tile")
+
+results=$out/results.jsonl
+: >"$results"
+for c in "${cases[@]}"; do
+  IFS='|' read -r name file extra <<<"$c"
+  echo "-- $name"
+  # shellcheck disable=SC2086  # $extra is a list of arguments
+  "$cli" build "$file" $extra --backend cuda --repeat "$repeat" --json --out "$out/gpu.bvh" >"$out/gpu.json"
+  # shellcheck disable=SC2086
+  "$cli" build "$file" $extra --backend cpu --repeat 1 --json --out "$out/cpu.bvh" >"$out/cpu.json"
+  same=no
+  cmp -s "$out/cpu.bvh" "$out/gpu.bvh" && same=yes
+  python3 - "$name" "$same" "$out/gpu.json" "$out/cpu.json" >>"$results" <<'EOF'
+import json, sys
+name, same, gpu, cpu = sys.argv[1], sys.argv[2], json.load(open(sys.argv[3])), json.load(open(sys.argv[4]))
+print(json.dumps({"name": name, "same": same, "gpu": gpu, "cpu_build_ms": cpu["build_ms"]}))
+EOF
+  rm -f "$out/gpu.bvh" "$out/cpu.bvh"
+done
+
+# ---------------------------------------------------------------------------------------------
+step "results (GPU: median of $repeat builds; upload/download are the host<->device copies of hlbvh::build)"
+python3 - "$results" <<'EOF'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+stages = []
+for r in rows:
+    for s in r["gpu"]["stages_ms"]:
+        if s not in stages:
+            stages.append(s)
+short = {"upload": "upld", "prepare": "prep", "morton": "mort", "sort": "sort", "clusters": "clus",
+         "emit_bottom": "emitB", "bounds_bottom": "bndB", "emit_top": "emitT", "bounds_top": "bndT",
+         "finalize": "fin", "download": "dnld"}
+head = ["mesh", "triangles"] + [short.get(s, s) for s in stages] + \
+       ["total ms", "kernels ms", "Mtris/s", "Mtris/s kern", "B/tri", "CPU ms", "GPU==CPU"]
+table = []
+for r in rows:
+    g = r["gpu"]
+    st = g["stages_ms"]
+    kern = sum(v for k, v in st.items() if k not in ("upload", "download"))
+    tris = g["triangles"]
+    table.append([r["name"], f"{tris:,}"] + [f"{st.get(s, 0):.3f}" for s in stages] +
+                 [f"{g['build_ms']:.3f}", f"{kern:.3f}", f"{g['mtris_per_s']:.1f}",
+                  f"{tris / kern / 1e3:.1f}" if kern > 0 else "-", f"{g['peak_bytes_per_triangle']:.1f}",
+                  f"{r['cpu_build_ms']:.1f}", r["same"]])
+width = [max(len(h), *(len(t[i]) for t in table)) for i, h in enumerate(head)]
+print("  ".join(h.rjust(w) if i else h.ljust(w) for i, (h, w) in enumerate(zip(head, width))))
+for t in table:
+    print("  ".join(v.rjust(w) if i else v.ljust(w) for i, (v, w) in enumerate(zip(t, width))))
+print("(stage columns: " + ", ".join(f"{short.get(s, s)}={s}" for s in stages) + ")")
+EOF
+
+if grep -q '"same": "no"' "$results"; then die "a GPU tree differs from the CPU tree (GPU==CPU: no above)"; fi
+echo
+echo "gpu-check: OK ($SECONDS s)"
