@@ -122,7 +122,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
       const TopTask t = in[i];
       if (t.end - t.begin <= kSmallTopTask) build_small_top(v, t.slot, t.begin, t.end);
-    });
+    }, 1);
 
     // Step: chunks of the large tasks, and each large task's rank among them.
     auto chunks = be.template alloc<std::uint32_t>(tasks);
@@ -172,7 +172,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i]);
       }
-    });
+    }, 1);
 
     // Step: the best boundary of each large task.
     auto decisions = be.template alloc<TopDecision>(nbig);
@@ -195,7 +195,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         }
       }
       dec[rank[i]] = d;
-    });
+    }, 4);
 
     // Step: stable partition. Left counts per chunk, scanned, give every cluster its place.
     auto left = be.template alloc<std::uint32_t>(total_chunks);
@@ -211,7 +211,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       std::uint32_t c = 0;
       for (std::uint32_t p = p0; p < p1; ++p) c += goes_left(v, t, d, frame, p) ? 1u : 0u;
       lc[j] = c;
-    });
+    }, 1);
     const std::uint32_t total_left = be.exclusive_scan(lc, left_begin.data(), total_chunks);
     be.write(left_begin.data() + total_chunks, total_left);
     const std::uint32_t* lb = left_begin.data();
@@ -230,13 +230,13 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         const std::uint32_t dst = goes_left(v, t, d, frame, p) ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
         tp[dst] = v.perm[p];
       }
-    });
+    }, 1);
     be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
       const std::uint32_t p0 = in[ti].begin + (j - cbeg[ti]) * CH;
       const std::uint32_t p1 = p0 + CH < in[ti].end ? p0 + CH : in[ti].end;
       for (std::uint32_t p = p0; p < p1; ++p) v.perm[p] = tp[p];
-    });
+    }, 4);
 
     // Step: the nodes of the large tasks, and their children into the next queue.
     const std::uint32_t level_base = s.top_level_offsets.back();

@@ -95,7 +95,7 @@ void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* lev
       if (id == core::kInvalid) return;
       lv.visit(id);
       lv.visit_serial_children(id);
-    });
+    }, 16);  // an item may visit a whole subtree built in one thread
   }
 }
 

@@ -32,14 +32,20 @@ class Backend {
     return Buffer<T>(n, &memory_);
   }
 
-  /// Runs f(i) for i in [0, n). Small ranges run inline: the deep levels of a build are tiny.
+  /// Light items per parallel task when the caller gives no grain.
+  static constexpr std::uint32_t kDefaultGrain = 256;
+
+  /// Runs f(i) for i in [0, n). `grain` is how many items make one parallel task: the default
+  /// suits light items; stages whose items are heavy (a whole subtree each) pass 1. Ranges of at
+  /// most two tasks run inline: the deep levels of a build are tiny.
   template <class F>
-  void for_each(std::uint32_t n, F f) {
-    if (n <= kSerialBelow) {
+  void for_each(std::uint32_t n, F f, std::uint32_t grain = kDefaultGrain) {
+    if (grain == 0) grain = kDefaultGrain;
+    if (n <= 2 * grain) {
       for (std::uint32_t i = 0; i < n; ++i) f(i);
       return;
     }
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 256), [&](const auto& r) {
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, grain), [&](const auto& r) {
       for (std::uint32_t i = r.begin(); i != r.end(); ++i) f(i);
     });
   }
@@ -136,7 +142,6 @@ class Backend {
   MemoryCounter& memory() { return memory_; }
 
  private:
-  static constexpr std::uint32_t kSerialBelow = 512;
   static constexpr std::uint32_t kQueueChunk = 256;
   MemoryCounter memory_;
 };

@@ -249,16 +249,18 @@ class Backend {
     return Buffer<T>(n, &memory_);
   }
 
-  /// Runs f(i) for i in [0, n) on the device.
+  /// Runs f(i) for i in [0, n) on the device. `grain` is the CPU backend's hint (items per
+  /// task); one thread per item here.
   template <class F>
-  void for_each(std::uint32_t n, F f) {
+  void for_each(std::uint32_t n, F f, std::uint32_t /*grain*/ = 0) {
     if (n == 0) return;
     kernels::for_each<<<grid(n, kForEachBlocksPerSm), kernels::kBlock, 0, stream_>>>(n, f);
     check_launch("for_each");
   }
 
   /// Reduction of map(i) over [0, n) with op (order-independent: min, max, integer sums).
-  /// One partial per block, then one block over the partials, then one read.
+  /// One partial per block, then one block over the partials, then one read. map(i) runs exactly
+  /// once per i, so it may also write (prepare fuses its box pass into its reduction).
   template <class T, class Map, class Op>
   [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op) {
     static_assert(std::is_trivially_copyable_v<T>, "reduce needs a trivially copyable type");
