@@ -19,7 +19,7 @@ target_compile_options(hlbvh_bench PRIVATE -Wall -Wextra)
 target_compile_definitions(hlbvh_bench PRIVATE HLBVH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(embree_FOUND)
-  target_sources(hlbvh_bench PRIVATE embree_builders.cpp)
+  target_sources(hlbvh_bench PRIVATE embree_builders.cpp embree_tree.cpp)
   target_link_libraries(hlbvh_bench PRIVATE embree)
   target_compile_definitions(hlbvh_bench PRIVATE HLBVH_BENCH_EMBREE=1)
   message(STATUS "hlbvh_bench: Embree ${embree_VERSION} found, comparing with it")

@@ -1,5 +1,4 @@
-// Timing our builders. The clock covers the whole hlbvh::build call (thread arena, every stage,
-// the copy into the returned Bvh); freeing the previous tree happens before the clock starts.
+// Timing our builders.
 #include "ours.hpp"
 
 #include <utility>
@@ -10,8 +9,6 @@
 
 namespace hlbvh::bench {
 
-namespace {
-
 void describe_tree(const Bvh& bvh, const Mesh& mesh, BuilderResult& r) {
   r.sah = sah_cost(bvh);
   r.nodes = bvh.nodes.size();
@@ -19,38 +16,38 @@ void describe_tree(const Bvh& bvh, const Mesh& mesh, BuilderResult& r) {
   r.validation = v ? "ok" : v.message;
 }
 
-}  // namespace
+double HlbvhRunner::run_once() {
+  last_ = Bvh{};  // free the previous tree first, outside the clock
+  const auto t0 = Clock::now();
+  last_ = build(mesh_.view(), options_);
+  const double ms = ms_since(t0);
+  runs_.push_back(last_.stats);
+  return ms;
+}
 
-BuilderResult run_hlbvh(const Mesh& mesh, const Options& options, int repeat, MeshResult& out) {
+BuilderResult HlbvhRunner::finish() {
   BuilderResult r;
-  r.builder = "hlbvh";
-  r.timed = "hlbvh::build call";
-  Bvh bvh = build(mesh.view(), options);  // warm-up: page faults, thread pool start, caches
-  std::vector<BuildStats> runs;
-  for (int i = 0; i < repeat; ++i) {
-    bvh = Bvh{};  // free the previous tree first, outside the clock
-    const auto t0 = Clock::now();
-    bvh = build(mesh.view(), options);
-    r.runs_ms.push_back(ms_since(t0));
-    runs.push_back(bvh.stats);
-  }
-  r.ms = median(r.runs_ms);
+  r.builder = name();
+  r.timed = "hlbvh::build call (freeing the previous tree not timed)";
+  describe_tree(last_, mesh_, r);  // the builder is deterministic: the last tree stands for all
+  return r;
+}
 
-  // Each stage's median over the runs (stages appear in the same order in every run).
+void HlbvhRunner::stage_stats(MeshResult& out) const {
   out.stages_ms.clear();
-  for (std::size_t s = 0; s < runs.front().stages_ms.size(); ++s) {
+  if (runs_.size() < 2) return;
+  const std::vector<BuildStats> timed(runs_.begin() + 1, runs_.end());  // skip the warm-up
+  for (std::size_t s = 0; s < timed.front().stages_ms.size(); ++s) {
     std::vector<double> t;
-    for (const BuildStats& st : runs) {
+    for (const BuildStats& st : timed) {
       if (s < st.stages_ms.size()) t.push_back(st.stages_ms[s].second);
     }
-    out.stages_ms.emplace_back(runs.front().stages_ms[s].first, median(std::move(t)));
+    out.stages_ms.emplace_back(timed.front().stages_ms[s].first, median(std::move(t)));
   }
   std::vector<double> sums;
-  for (const BuildStats& st : runs) sums.push_back(st.build_ms);
+  for (const BuildStats& st : timed) sums.push_back(st.build_ms);
   out.stages_sum_ms = median(std::move(sums));
-  out.clusters = bvh.stats.clusters;
-  describe_tree(bvh, mesh, r);  // the builder is deterministic: the last tree stands for all
-  return r;
+  out.clusters = timed.back().clusters;
 }
 
 BuilderResult run_sweep(const Mesh& mesh, const Options& options) {

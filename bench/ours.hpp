@@ -1,17 +1,39 @@
-// Timing our builders: the HLBVH (median after a warm-up) and the sweep SAH reference (once).
+// Our builders: the HLBVH as a Runner (timed many times) and the sweep SAH reference (once).
 #pragma once
 
+#include <vector>
+
+#include "hlbvh/bvh.hpp"
 #include "hlbvh/mesh_io.hpp"
 #include "hlbvh/options.hpp"
 #include "results.hpp"
+#include "runner.hpp"
 
 namespace hlbvh::bench {
 
-/// Times hlbvh::build `repeat` times after one warm-up. Fills the "hlbvh" row and, in `mesh`,
-/// the per-stage medians, the stage sum and the cluster count.
-BuilderResult run_hlbvh(const Mesh& mesh, const Options& options, int repeat, MeshResult& out);
+/// hlbvh::build. The clock covers the whole call (thread arena, every stage, the copy into the
+/// returned Bvh); freeing the previous tree happens before the clock starts.
+class HlbvhRunner final : public Runner {
+ public:
+  HlbvhRunner(const Mesh& mesh, const Options& options) : mesh_(mesh), options_(options) {}
+  [[nodiscard]] std::string name() const override { return "hlbvh"; }
+  double run_once() override;
+  [[nodiscard]] BuilderResult finish() override;
+  /// Per-stage medians over the runs after the first (the warm-up), the median stage sum, and
+  /// the cluster count, into `out`.
+  void stage_stats(MeshResult& out) const;
+
+ private:
+  const Mesh& mesh_;
+  Options options_;
+  Bvh last_;
+  std::vector<BuildStats> runs_;
+};
 
 /// Times hlbvh::build_sweep once (serial and slow): the SAH yardstick.
-BuilderResult run_sweep(const Mesh& mesh, const Options& options);
+[[nodiscard]] BuilderResult run_sweep(const Mesh& mesh, const Options& options);
+
+/// SAH, node count and validation of a tree in our format.
+void describe_tree(const Bvh& bvh, const Mesh& mesh, BuilderResult& r);
 
 }  // namespace hlbvh::bench

@@ -44,13 +44,16 @@ struct MeshResult {
 struct RunInfo {
   unsigned nproc = 0;
   std::string cpu;
+  std::string load_before;  ///< load averages when the benchmark started
+  std::string load_after;   ///< and when it finished
   int threads = 0;
   int repeat = 0;
+  std::string schedule;  ///< "interleaved" or "sequential"
   double bandwidth_bytes_per_s = 0;  ///< parallel memcpy, read + write bytes counted
   std::size_t bandwidth_buffer_bytes = 0;
   std::string embree;  ///< "3.13.5", or empty when Embree is absent
   std::string options; ///< our build options, one line
-  std::string embree_bvh_args;  ///< rtcBuildBVH arguments, one line
+  std::string embree_bvh_args;  ///< device configuration and rtcBuildBVH arguments, one line
 };
 
 }  // namespace hlbvh::bench
