@@ -242,21 +242,21 @@ std::uint32_t serial_top(const State& s, std::vector<std::uint32_t>& perm, std::
   for (std::uint32_t p = b; p < e; ++p) {
     const core::Vec3 c = core::centroid(cbox[perm[p]]);
     for (int a = 0; a < 3; ++a)
-      core::bin_add(bins[a * nb + core::bin_index(frame, c, a)], cbox[perm[p]], c, s.cluster_prims.data()[perm[p]]);
+      core::bin_add(bins[a * nb + core::bin_index(frame, c, a)], cbox[perm[p]], s.cluster_prims.data()[perm[p]]);
   }
   const core::BinSplit split = core::best_bin_split(bins.data(), nb, s.area_scale);
   std::uint32_t m = b + (e - b) / 2;
-  core::Aabb cl = cbounds, cr = cbounds;
   if (split.valid) {
     auto left = [&](std::uint32_t c) {
       return core::bin_index(frame, core::centroid(cbox[c]), split.axis) <= split.bin;
     };
     m = static_cast<std::uint32_t>(std::stable_partition(perm.begin() + b, perm.begin() + e, left) - perm.begin());
-    cl = cr = core::empty_box();
-    for (std::uint32_t p = b; p < e; ++p) {
-      core::Aabb& side = p < m ? cl : cr;
-      side = core::merge(side, core::centroid(cbox[perm[p]]));
-    }
+  }
+  // The children's centroid bounds are exact, whichever way the task was split.
+  core::Aabb cl = core::empty_box(), cr = core::empty_box();
+  for (std::uint32_t p = b; p < e; ++p) {
+    core::Aabb& side = p < m ? cl : cr;
+    side = core::merge(side, core::centroid(cbox[perm[p]]));
   }
   const std::uint32_t id = s.top_base + m - 1;
   boxes[id - s.top_base] = box;

@@ -10,23 +10,22 @@ namespace hlbvh::core {
 
 inline constexpr int kMaxBins = 64;
 
+// A bin holds what the SAH needs and no more (the children's centroid bounds are gathered when the
+// items are partitioned, once, instead of in every bin of every axis).
 struct Bin {
   Aabb box;             // union of the boxes binned here
-  Aabb cbox;            // union of their centroids
   std::uint32_t count;  // weight: primitives of the binned items
 };
 
-HLBVH_HD inline Bin empty_bin() { return {empty_box(), empty_box(), 0u}; }
+HLBVH_HD inline Bin empty_bin() { return {empty_box(), 0u}; }
 
-HLBVH_HD inline void bin_add(Bin& b, const Aabb& box, const Vec3& c, std::uint32_t weight) {
+HLBVH_HD inline void bin_add(Bin& b, const Aabb& box, std::uint32_t weight) {
   b.box = merge(b.box, box);
-  b.cbox = merge(b.cbox, c);
   b.count += weight;
 }
 
 HLBVH_HD inline void bin_merge(Bin& a, const Bin& b) {
   a.box = merge(a.box, b.box);
-  a.cbox = merge(a.cbox, b.cbox);
   a.count += b.count;
 }
 

@@ -31,12 +31,15 @@ void bottom_bounds(B& be, BuildState<B, Key>& s) {
   const std::uint32_t c = s.num_clusters;
   s.cluster_box = be.template alloc<core::Aabb>(c);
   s.cluster_prims = be.template alloc<std::uint32_t>(c);
+  s.cluster_centroid = be.template alloc<core::Vec3>(c);
   core::Aabb* cbox = s.cluster_box.data();
+  core::Vec3* ccen = s.cluster_centroid.data();
   std::uint32_t* cprims = s.cluster_prims.data();
   const std::uint32_t* ext = s.external.data();
   const std::uint32_t* cb = s.cluster_begin.data();
   be.for_each(c, [=] HLBVH_LAMBDA(std::uint32_t k) {
     cbox[k] = tv.info(ext[k]).box;
+    ccen[k] = core::centroid(cbox[k]);
     cprims[k] = cb[k + 1] - cb[k];
   });
 }

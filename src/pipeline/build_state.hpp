@@ -64,6 +64,7 @@ struct BuildState {
 
   // cluster boxes and subtrees, inputs of the top level
   Buf<core::Aabb> cluster_box;
+  Buf<core::Vec3> cluster_centroid;
   Buf<std::uint32_t> cluster_prims;
 
   // finalize

@@ -18,36 +18,43 @@
 
 namespace hlbvh::pipeline {
 
-/// A bin in a form that integer atomics can merge.
-struct AtomicBin {
-  std::uint32_t count;
-  std::uint32_t lo[3], hi[3];    // box, as order-preserving keys
-  std::uint32_t clo[3], chi[3];  // centroid bounds, as keys
+/// A box in a form that integer atomics can merge: order-preserving keys of its bounds.
+struct AtomicBox {
+  std::uint32_t lo[3], hi[3];
 };
 
-HLBVH_HD inline AtomicBin empty_atomic_bin() {
-  return {0u, {~0u, ~0u, ~0u}, {0u, 0u, 0u}, {~0u, ~0u, ~0u}, {0u, 0u, 0u}};
+HLBVH_HD inline AtomicBox empty_atomic_box() { return {{~0u, ~0u, ~0u}, {0u, 0u, 0u}}; }
+
+HLBVH_HD inline void atomic_merge(AtomicBox* dst, const core::Aabb& b) {
+  const float lo[3] = {b.lo.x, b.lo.y, b.lo.z}, hi[3] = {b.hi.x, b.hi.y, b.hi.z};
+  for (int a = 0; a < 3; ++a) {
+    core::atomic_min(&dst->lo[a], core::float_to_key(lo[a]));
+    core::atomic_max(&dst->hi[a], core::float_to_key(hi[a]));
+  }
 }
+
+HLBVH_HD inline core::Aabb decode(const AtomicBox& a) {
+  auto f = [](std::uint32_t k) { return core::key_to_float(k); };
+  return {{f(a.lo[0]), f(a.lo[1]), f(a.lo[2])}, {f(a.hi[0]), f(a.hi[1]), f(a.hi[2])}};
+}
+
+/// A bin that integer atomics can merge.
+struct AtomicBin {
+  std::uint32_t count;
+  AtomicBox box;
+};
+
+HLBVH_HD inline AtomicBin empty_atomic_bin() { return {0u, empty_atomic_box()}; }
 
 HLBVH_HD inline void atomic_merge(AtomicBin* dst, const core::Bin& b) {
   if (b.count == 0) return;
   core::atomic_add(&dst->count, b.count);
-  const float lo[3] = {b.box.lo.x, b.box.lo.y, b.box.lo.z}, hi[3] = {b.box.hi.x, b.box.hi.y, b.box.hi.z};
-  const float clo[3] = {b.cbox.lo.x, b.cbox.lo.y, b.cbox.lo.z}, chi[3] = {b.cbox.hi.x, b.cbox.hi.y, b.cbox.hi.z};
-  for (int a = 0; a < 3; ++a) {
-    core::atomic_min(&dst->lo[a], core::float_to_key(lo[a]));
-    core::atomic_max(&dst->hi[a], core::float_to_key(hi[a]));
-    core::atomic_min(&dst->clo[a], core::float_to_key(clo[a]));
-    core::atomic_max(&dst->chi[a], core::float_to_key(chi[a]));
-  }
+  atomic_merge(&dst->box, b.box);
 }
 
 HLBVH_HD inline core::Bin decode(const AtomicBin& a) {
   if (a.count == 0) return core::empty_bin();
-  auto f = [](std::uint32_t k) { return core::key_to_float(k); };
-  return {{{f(a.lo[0]), f(a.lo[1]), f(a.lo[2])}, {f(a.hi[0]), f(a.hi[1]), f(a.hi[2])}},
-          {{f(a.clo[0]), f(a.clo[1]), f(a.clo[2])}, {f(a.chi[0]), f(a.chi[1]), f(a.chi[2])}},
-          a.count};
+  return {decode(a.box), a.count};
 }
 
 /// The split chosen for a large task.
@@ -55,14 +62,13 @@ struct TopDecision {
   int axis;  // -1: no useful boundary, split by count
   int bin;
   core::Aabb box;
-  core::Aabb cbounds[2];
 };
 
 /// Whether the cluster at position p of task t goes to the left child.
 HLBVH_HD inline bool goes_left(const TopView& v, const TopTask& t, const TopDecision& d,
                                const core::BinFrame& frame, std::uint32_t p) {
   if (d.axis < 0) return p - t.begin < (t.end - t.begin) / 2;
-  return core::bin_index(frame, core::centroid(v.cluster_box[v.perm[p]]), d.axis) <= d.bin;
+  return core::bin_index(frame, v.cluster_centroid[v.perm[p]], d.axis) <= d.bin;
 }
 
 /// Index of the task that owns chunk j: the last task whose first chunk is <= j.
@@ -95,19 +101,16 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   auto queue_a = be.template alloc<TopTask>(C);
   auto queue_b = be.template alloc<TopTask>(C);
   s.top_levels = be.template alloc<std::uint32_t>(C);
-  const TopView v{tree_view(s),         perm.data(),        s.cluster_box.data(), s.cluster_prims.data(),
-                  s.external.data(),    nb};
+  const TopView v{tree_view(s),       perm.data(),       s.cluster_box.data(), s.cluster_centroid.data(),
+                  s.cluster_prims.data(), s.external.data(), nb};
   std::uint32_t* pm = perm.data();
   be.for_each(C, [=] HLBVH_LAMBDA(std::uint32_t i) { pm[i] = i; });
 
   // Step: the root task over all clusters, with their centroid bounds.
-  const core::Aabb* cbox = s.cluster_box.data();
+  const core::Vec3* ccen = s.cluster_centroid.data();
   const core::Aabb root_cb = be.reduce(
       C, core::empty_box(),
-      [=] HLBVH_LAMBDA(std::uint32_t i) {
-        const core::Vec3 c = core::centroid(cbox[i]);
-        return core::Aabb{c, c};
-      },
+      [=] HLBVH_LAMBDA(std::uint32_t i) { return core::Aabb{ccen[i], ccen[i]}; },
       [] HLBVH_LAMBDA(const core::Aabb& a, const core::Aabb& b) { return core::merge(a, b); });
   be.write(queue_a.data(), TopTask{core::external_slot(C), 0u, C, 0u, root_cb});
 
@@ -156,19 +159,16 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       AtomicBin* tb = gb + static_cast<std::size_t>(rank[ti]) * 3 * nb;
       if (CH == 1) {  // not `if constexpr`: nvcc's extended lambdas cannot first-capture there
         const std::uint32_t c = v.perm[p0];
-        const core::Vec3 cen = core::centroid(v.cluster_box[c]);
-        core::Bin one = core::empty_bin();
-        core::bin_add(one, v.cluster_box[c], cen, v.cluster_prims[c]);
-        for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + core::bin_index(frame, cen, a), one);
+        const core::Bin one{v.cluster_box[c], v.cluster_prims[c]};
+        for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + core::bin_index(frame, v.cluster_centroid[c], a), one);
       } else {
         core::Bin local[3 * core::kMaxBins];
         for (int i = 0; i < 3 * nb; ++i) local[i] = core::empty_bin();
         for (std::uint32_t p = p0; p < p1; ++p) {
           const std::uint32_t c = v.perm[p];
-          const core::Vec3 cen = core::centroid(v.cluster_box[c]);
+          const core::Vec3 cen = v.cluster_centroid[c];
           for (int a = 0; a < 3; ++a)
-            core::bin_add(local[a * nb + core::bin_index(frame, cen, a)], v.cluster_box[c], cen,
-                          v.cluster_prims[c]);
+            core::bin_add(local[a * nb + core::bin_index(frame, cen, a)], v.cluster_box[c], v.cluster_prims[c]);
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i]);
       }
@@ -183,16 +183,11 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       core::Bin local[3 * core::kMaxBins];
       for (int k = 0; k < 3 * nb; ++k) local[k] = decode(tb[k]);
       const core::BinSplit split = core::best_bin_split(local, nb, v.tree.scale);
-      TopDecision d{-1, 0, core::empty_box(), {in[i].cbounds, in[i].cbounds}};
+      TopDecision d{-1, 0, core::empty_box()};
       for (int k = 0; k < nb; ++k) d.box = core::merge(d.box, local[k].box);
       if (split.valid) {
         d.axis = split.axis;
         d.bin = split.bin;
-        d.cbounds[0] = d.cbounds[1] = core::empty_box();
-        for (int k = 0; k < nb; ++k) {
-          const int side = k <= split.bin ? 0 : 1;
-          d.cbounds[side] = core::merge(d.cbounds[side], local[split.axis * nb + k].cbox);
-        }
       }
       dec[rank[i]] = d;
     }, 4);
@@ -216,6 +211,11 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     be.write(left_begin.data() + total_chunks, total_left);
     const std::uint32_t* lb = left_begin.data();
     std::uint32_t* tp = tmp.data();
+    // The children's centroid bounds, gathered here as the clusters are placed (exact, and
+    // order-independent: min/max of keys).
+    auto child_cb = be.template alloc<AtomicBox>(2 * static_cast<std::size_t>(nbig));
+    AtomicBox* ccb = child_cb.data();
+    be.for_each(2 * nbig, [=] HLBVH_LAMBDA(std::uint32_t i) { ccb[i] = empty_atomic_box(); });
     be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
       const TopTask t = in[ti];
@@ -226,10 +226,16 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t p0 = t.begin + (j - first) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       std::uint32_t l = lb[j] - lb[first];  // lefts before this chunk within the task
+      core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
       for (std::uint32_t p = p0; p < p1; ++p) {
-        const std::uint32_t dst = goes_left(v, t, d, frame, p) ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
-        tp[dst] = v.perm[p];
+        const bool to_left = goes_left(v, t, d, frame, p);
+        const std::uint32_t dst = to_left ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
+        const std::uint32_t c = v.perm[p];
+        tp[dst] = c;
+        cb[to_left ? 0 : 1] = core::merge(cb[to_left ? 0 : 1], v.cluster_centroid[c]);
       }
+      for (int side = 0; side < 2; ++side)
+        if (!core::is_empty(cb[side])) atomic_merge(ccb + 2 * rank[ti] + side, cb[side]);
     }, 1);
     be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
@@ -262,7 +268,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
             if (hi[side] - lo[side] == 1)
               v.link(core::child_slot(id, side), v.external[v.perm[lo[side]]]);
             else
-              out.push(TopTask{core::child_slot(id, side), lo[side], hi[side], 0u, d.cbounds[side]});
+              out.push(TopTask{core::child_slot(id, side), lo[side], hi[side], 0u, decode(ccb[2 * rank[i] + side])});
           }
           return out;
         },

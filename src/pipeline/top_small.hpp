@@ -25,6 +25,7 @@ struct TopView {
   TreeView tree;
   std::uint32_t* perm;               // cluster ids, partitioned in place level by level
   const core::Aabb* cluster_box;
+  const core::Vec3* cluster_centroid;
   const std::uint32_t* cluster_prims;
   std::uint32_t* external;           // cluster roots [0, C), tree root at C
   int bins;
@@ -50,7 +51,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
   for (std::uint32_t j = 0; j < k; ++j) {
     cid[j] = v.perm[begin + j];
     box[j] = v.cluster_box[cid[j]];
-    cen[j] = core::centroid(box[j]);
+    cen[j] = v.cluster_centroid[cid[j]];
     weight[j] = v.cluster_prims[cid[j]];
   }
   // Step: sort the clusters along each axis (insertion sort; ties keep the permutation order).
