@@ -9,6 +9,10 @@ add_library(hlbvh
   bvh/sah_cost.cpp
   bvh/tree_shape.cpp
   bvh/file_format.cpp
+  query/intersect.cpp
+  query/closest_points.cpp
+  query/overlaps.cpp
+  query/refit.cpp
 )
 add_library(hlbvh::hlbvh ALIAS hlbvh)
 target_include_directories(hlbvh

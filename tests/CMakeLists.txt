@@ -12,6 +12,11 @@ target_compile_definitions(hlbvh_tests PRIVATE
 if(TARGET hlbvh_cli)
   add_dependencies(hlbvh_tests hlbvh_cli)
 endif()
+# The renderer of `hlbvh render` (tools/), tested through its library.
+if(TARGET hlbvh_render)
+  target_link_libraries(hlbvh_tests PRIVATE hlbvh_render)
+  target_compile_definitions(hlbvh_tests PRIVATE HLBVH_HAVE_RENDER=1)
+endif()
 
 # The CUDA backend's tests use the CUDA runtime (device copies of their input) when it is built.
 if(HLBVH_HAVE_CUDA)

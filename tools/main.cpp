@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "hlbvh/errors.hpp"
+#include "render_command.hpp"
 
 namespace {
 
@@ -32,6 +33,8 @@ int main(int argc, char** argv) {
   hlbvh::cli::ValidateArgs validate_args;
   CLI::App* build = hlbvh::cli::add_build_command(app, build_args);
   hlbvh::cli::add_validate_command(app, validate_args);
+  hlbvh::cli::RenderArgs render_args;
+  CLI::App* render = hlbvh::cli::add_render_command(app, render_args);
 
   try {
     app.parse(argc, argv);
@@ -41,8 +44,9 @@ int main(int argc, char** argv) {
   }
 
   try {
-    return build->parsed() ? hlbvh::cli::run_build(build_args)
-                           : hlbvh::cli::run_validate(validate_args);
+    if (build->parsed()) return hlbvh::cli::run_build(build_args);
+    if (render->parsed()) return hlbvh::cli::run_render(render_args);
+    return hlbvh::cli::run_validate(validate_args);
   } catch (const hlbvh::InvalidOption& e) {
     return fail(e.what(), 2);
   } catch (const std::bad_alloc&) {

@@ -427,3 +427,4 @@ DeviceBvh build_device(const BoxesView& device_boxes, const Options& options, co
 bool cuda_available() { return cuda::device_status().usable; }
 
 }  // namespace hlbvh
+#include "backend/cuda/cuda_queries.cuh"

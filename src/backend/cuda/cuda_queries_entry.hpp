@@ -34,7 +34,7 @@ DeviceReport intersect_on_device(const Bvh& bvh, const pipeline::TriangleSource&
 DeviceReport occluded_on_device(const Bvh& bvh, const pipeline::TriangleSource& mesh, const Ray* rays,
                                 std::size_t count, std::uint8_t* out, QueryCounters counters);
 DeviceReport closest_points_on_device(const Bvh& bvh, const pipeline::TriangleSource& mesh, const float* points,
-                                      std::size_t count, double max_d2, ClosestPoint* out, QueryCounters counters);
+                                      std::size_t count, float max_distance, ClosestPoint* out, QueryCounters counters);
 
 /// Refits the tree's boxes on the device; returns the smallest primitive that could not be boxed
 /// (then the host tree is left unchanged) or 0xffffffff.

@@ -1,0 +1,78 @@
+// One closest-point query against a triangle mesh: the input rule (a NaN point finds nothing)
+// and the triangle test plugged into the nearest-first traversal. Host and device.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "hlbvh/config.hpp"
+#include "hlbvh/query.hpp"
+#include "query/closest_point.hpp"
+#include "query/mesh_triangles.hpp"
+#include "query/ray_triangle.hpp"
+
+namespace hlbvh::query {
+
+struct TrianglePointTest {
+  pipeline::TriangleSource mesh;
+  const float* p;
+  std::uint32_t* bad;
+
+  HLBVH_HD bool operator()(std::uint32_t prim, PointOnTriangle& q) const {
+    const float *a, *b, *c;
+    if (!triangle_vertices(mesh, prim, a, b, c)) {
+      report_bad(bad, prim);
+      return false;
+    }
+    q = closest_point_on_triangle(p, a, b, c);
+    return true;
+  }
+};
+
+HLBVH_HD inline ClosestPoint no_point() {
+  const float nan = nan_f();
+  return {inf_f(), kNone, {nan, nan, nan}, 0.0f, 0.0f};
+}
+
+/// The float result of a candidate found for query point p.
+HLBVH_HD inline ClosestPoint to_closest_point(const float* p, const NearestHit& h) {
+  ClosestPoint out;
+  out.distance = float(sqrt(h.d2));
+  out.prim = h.prim;
+  out.point[0] = float(p[0] + h.where.offset.x);
+  out.point[1] = float(p[1] + h.where.offset.y);
+  out.point[2] = float(p[2] + h.where.offset.z);
+  out.u = float(h.where.u);
+  out.v = float(h.where.v);
+  return out;
+}
+
+HLBVH_HD inline bool usable_point(const float* p) { return finite_f(p[0]) && finite_f(p[1]) && finite_f(p[2]); }
+
+/// The squared search bound for max_distance: the square of the next float up, so that every
+/// candidate whose float distance can round to <= max_distance is inside it.
+HLBVH_HD inline double search_bound_d2(float max_distance) {
+  const double up = max_distance < inf_f() ? double(nextafterf(max_distance, inf_f())) : double(inf_f());
+  return up * up;
+}
+
+/// Closest point of one query; `nodes` non-empty, max_distance >= 0 (may be +inf). The answer is
+/// the nearest candidate if its float distance is <= max_distance, else none.
+HLBVH_HD inline TraceStatus closest_point(const Node* nodes, const std::uint32_t* prim_order,
+                                          const pipeline::TriangleSource& mesh, const float* p, float max_distance,
+                                          PointStackEntry* stack, std::uint32_t capacity, std::uint32_t* bad,
+                                          ClosestPoint& out, TraceCounters& count) {
+  out = no_point();
+  if (!usable_point(p)) return TraceStatus::done;
+  TrianglePointTest test{mesh, p, bad};
+  NearestHit best;
+  const TraceStatus st =
+      trace_nearest(nodes, prim_order, p, search_bound_d2(max_distance), stack, capacity, test, best, count);
+  if (st == TraceStatus::done && best.prim != kNone) {
+    const ClosestPoint c = to_closest_point(p, best);
+    if (c.distance <= max_distance) out = c;
+  }
+  return st;
+}
+
+}  // namespace hlbvh::query
