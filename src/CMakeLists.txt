@@ -24,7 +24,7 @@ target_compile_options(hlbvh PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${HLBVH_STRICT_FP
 if(HLBVH_HAVE_CUDA)
   add_library(hlbvh_cuda STATIC backend/cuda/cuda_build.cu)
   target_include_directories(hlbvh_cuda
-    PUBLIC ${PROJECT_SOURCE_DIR}/include
+    PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
     PRIVATE ${PROJECT_SOURCE_DIR}/src)
   # --fmad=false: the device must round exactly like the host, for byte-identical trees (and no
   # fast math: IEEE division and denormals, nvcc's defaults). The host half of the .cu gets the
