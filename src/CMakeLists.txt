@@ -13,6 +13,7 @@ add_library(hlbvh
   query/closest_points.cpp
   query/overlaps.cpp
   query/refit.cpp
+  backend/cuda/device_bvh.cpp
 )
 add_library(hlbvh::hlbvh ALIAS hlbvh)
 target_include_directories(hlbvh

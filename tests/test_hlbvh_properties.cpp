@@ -60,23 +60,15 @@ TEST(HlbvhProperties, ValidOnEveryGeneratedScene) {
 }
 
 TEST(HlbvhProperties, ClosestHitsMatchBruteForce) {
-  std::size_t rays = 0, hits = 0;
+  test::RayComparison cmp;
   std::uint32_t seed = 7;
   for (const Variant& var : variants()) {
     for (const test::Scene& s : test::property_scenes(40, 99 + seed)) {
-      SCOPED_TRACE(std::string(var.name) + " / " + s.name);
-      const Bvh bvh = build(s.view(), var.options);
-      for (const test::Ray& ray : test::random_rays(s, 60, ++seed)) {
-        const test::Hit expected = test::brute_force_closest_hit(s, ray);
-        const test::Hit got = test::bvh_closest_hit(bvh, s, ray);
-        ASSERT_EQ(got.prim, expected.prim) << "ray " << rays;
-        ASSERT_EQ(got.t, expected.t);
-        ++rays;
-        hits += expected.hit() ? 1 : 0;
-      }
+      test::compare_closest_hits(build(s.view(), var.options), s, 60, ++seed, cmp);
+      ASSERT_EQ(cmp.mismatches, 0u) << var.name << ": " << cmp.first_mismatch;
     }
   }
-  EXPECT_GT(hits, rays / 4) << "too few hits for the comparison to mean much";
+  EXPECT_GT(cmp.hits, cmp.rays / 4) << "too few hits for the comparison to mean much";
 }
 
 TEST(HlbvhProperties, BoxesBuildValidTreesAndExcludeInvalidBoxes) {

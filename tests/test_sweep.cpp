@@ -124,21 +124,11 @@ TEST(Sweep, BoxPropertyScenesValidate) {
 }
 
 TEST(Sweep, ClosestHitsMatchBruteForce) {
-  std::size_t rays = 0, hits = 0;
+  test::RayComparison cmp;
   std::uint32_t seed = 100;
-  for (const Scene& s : test::property_scenes(120, 31)) {
-    SCOPED_TRACE(s.name);
-    const Bvh bvh = build_sweep(s.view());
-    for (const test::Ray& ray : test::random_rays(s, 150, ++seed)) {
-      const test::Hit expected = test::brute_force_closest_hit(s, ray);
-      const test::Hit got = test::bvh_closest_hit(bvh, s, ray);
-      ASSERT_EQ(got.prim, expected.prim) << "ray " << rays;
-      ASSERT_EQ(got.t, expected.t);
-      ++rays;
-      hits += expected.hit() ? 1 : 0;
-    }
-  }
-  EXPECT_GT(hits, rays / 4) << "too few hits for the comparison to mean much";
+  for (const Scene& s : test::property_scenes(120, 31)) test::compare_closest_hits(build_sweep(s.view()), s, 150, ++seed, cmp);
+  EXPECT_EQ(cmp.mismatches, 0u) << cmp.first_mismatch;
+  EXPECT_GT(cmp.hits, cmp.rays / 4) << "too few hits for the comparison to mean much";
 }
 
 TEST(Sweep, IndexOutOfRangeThrowsNamingTheTriangle) {

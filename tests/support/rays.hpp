@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "hlbvh/bvh.hpp"
@@ -205,6 +206,26 @@ inline std::vector<Ray> random_rays(const Scene& scene, int count, std::uint32_t
     rays.push_back(r);
   }
   return rays;
+}
+
+/// Counts of a comparison of BVH traversal with brute force.
+struct RayComparison {
+  std::size_t rays = 0, hits = 0, mismatches = 0;
+  std::string first_mismatch;
+};
+
+/// Casts `count` random rays at the scene both ways; every ray must give the same primitive and t.
+inline void compare_closest_hits(const Bvh& bvh, const Scene& scene, int count, std::uint32_t seed,
+                                 RayComparison& out) {
+  for (const Ray& ray : random_rays(scene, count, seed)) {
+    const Hit expected = brute_force_closest_hit(scene, ray);
+    const Hit got = bvh_closest_hit(bvh, scene, ray);
+    if ((got.prim != expected.prim || got.t != expected.t) && out.mismatches++ == 0)
+      out.first_mismatch = scene.name + ": ray " + std::to_string(out.rays) + " expected prim " +
+                           std::to_string(expected.prim) + " got " + std::to_string(got.prim);
+    ++out.rays;
+    out.hits += expected.hit() ? 1 : 0;
+  }
 }
 
 }  // namespace hlbvh::test

@@ -26,25 +26,6 @@ MemoryResource* default_memory_resource() {
 
 void release_cached_memory() {}
 
-DeviceBvh::DeviceBvh(DeviceBvh&& other) noexcept { swap(other); }
-DeviceBvh& DeviceBvh::operator=(DeviceBvh&& other) noexcept {
-  DeviceBvh tmp(std::move(other));
-  swap(tmp);
-  return *this;
-}
-DeviceBvh::~DeviceBvh() { reset(); }
-void DeviceBvh::swap(DeviceBvh& o) noexcept {
-  std::swap(nodes_, o.nodes_);
-  std::swap(prims_, o.prims_);
-  std::swap(node_count_, o.node_count_);
-  std::swap(prim_count_, o.prim_count_);
-  std::swap(max_leaf_size_, o.max_leaf_size_);
-  std::swap(input_primitives_, o.input_primitives_);
-  std::swap(stats_, o.stats_);
-  std::swap(memory_, o.memory_);
-  std::swap(stream_, o.stream_);
-}
-void DeviceBvh::reset() noexcept {}  // never holds memory here
 Bvh DeviceBvh::download() const {
   Bvh bvh;
   bvh.max_leaf_size = max_leaf_size_;
