@@ -11,6 +11,9 @@ add_executable(hlbvh_bench
   bandwidth.cpp
   machine.cpp
   report.cpp
+  rays.cpp
+  ray_bench.cpp
+  ray_report.cpp
 )
 target_link_libraries(hlbvh_bench PRIVATE
   hlbvh hlbvh_io TBB::tbb CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
@@ -19,7 +22,7 @@ target_compile_options(hlbvh_bench PRIVATE -Wall -Wextra)
 target_compile_definitions(hlbvh_bench PRIVATE HLBVH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(embree_FOUND)
-  target_sources(hlbvh_bench PRIVATE embree_builders.cpp embree_tree.cpp)
+  target_sources(hlbvh_bench PRIVATE embree_builders.cpp embree_scene.cpp embree_tree.cpp embree_rays.cpp)
   target_link_libraries(hlbvh_bench PRIVATE embree)
   target_compile_definitions(hlbvh_bench PRIVATE HLBVH_BENCH_EMBREE=1)
   message(STATUS "hlbvh_bench: Embree ${embree_VERSION} found, comparing with it")

@@ -11,5 +11,6 @@ bool EmbreeBench::available() { return false; }
 std::string EmbreeBench::version() { return {}; }
 std::string EmbreeBench::bvh_arguments() const { return {}; }
 std::vector<std::unique_ptr<Runner>> EmbreeBench::runners(const Mesh&) { return {}; }
+std::vector<std::unique_ptr<Tracer>> EmbreeBench::tracers(const Mesh&) { return {}; }
 
 }  // namespace hlbvh::bench

@@ -17,14 +17,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <memory>
-#include <new>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "embree_rays.hpp"
+#include "embree_scene.hpp"
 #include "embree_tree.hpp"
 #include "hlbvh/bvh.hpp"
 #include "hlbvh/validate.hpp"
@@ -34,32 +34,9 @@ namespace hlbvh::bench {
 
 namespace {
 
-struct FreeDeleter {
-  void operator()(void* p) const { std::free(p); }
-};
-using AlignedBytes = std::unique_ptr<unsigned char, FreeDeleter>;
-
-// A copy of `bytes` bytes into a 16-byte aligned buffer with at least 16 bytes of zero padding.
-AlignedBytes aligned_copy(const void* src, std::size_t bytes) {
-  const std::size_t size = (bytes + 16 + 15) / 16 * 16;
-  AlignedBytes buf(static_cast<unsigned char*>(std::aligned_alloc(16, size)));
-  if (!buf) throw std::bad_alloc();
-  std::memset(buf.get(), 0, size);
-  if (bytes) std::memcpy(buf.get(), src, bytes);
-  return buf;
-}
-
-void check(RTCDevice device, const char* what) {
-  const RTCError e = rtcGetDeviceError(device);
-  if (e != RTC_ERROR_NONE)
-    throw std::runtime_error(std::string("Embree: ") + what + " failed, error " + std::to_string(e));
-}
-
 void on_error(void*, RTCError code, const char* message) {
   std::fprintf(stderr, "hlbvh_bench: Embree error %d: %s\n", static_cast<int>(code), message ? message : "");
 }
-
-const char* quality_name(RTCBuildQuality q) { return q == RTC_BUILD_QUALITY_LOW ? "low" : "medium"; }
 
 // Triangle boxes, geomID 0, primID = triangle index. A triangle with a non-finite vertex is left
 // out, as hlbvh::build excludes it (validate expects exactly the valid ones).
@@ -93,31 +70,12 @@ std::vector<RTCBuildPrimitive> build_primitives(const Mesh& mesh) {
 class CommitRunner final : public Runner {
  public:
   CommitRunner(RTCDevice device, RTCBuildQuality q, const Mesh& mesh)
-      : device_(device),
-        quality_(q),
-        nv_(mesh.num_vertices()),
-        nt_(mesh.num_triangles()),
-        vertices_(aligned_copy(mesh.vertices.data(), mesh.vertices.size() * sizeof(float))),
-        indices_(aligned_copy(mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t))) {}
+      : device_(device), quality_(q), buffers_(mesh) {}
 
   [[nodiscard]] std::string name() const override { return std::string("embree-commit-") + quality_name(quality_); }
 
   double run_once() override {
-    RTCScene scene = rtcNewScene(device_);
-    rtcSetSceneFlags(scene, RTC_SCENE_FLAG_NONE);
-    rtcSetSceneBuildQuality(scene, quality_);
-    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    // With scene quality LOW Embree builds two levels and each mesh with its own quality: set
-    // both, so LOW means the Morton mesh builder and MEDIUM the binned SAH one.
-    rtcSetGeometryBuildQuality(g, quality_);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, vertices_.get(), 0,
-                               3 * sizeof(float), nv_);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, indices_.get(), 0,
-                               3 * sizeof(std::uint32_t), nt_);
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(scene, g);
-    rtcReleaseGeometry(g);
-    check(device_, "scene setup");
+    RTCScene scene = buffers_.new_scene(device_, quality_);
     const auto t0 = Clock::now();
     rtcCommitScene(scene);
     const double ms = ms_since(t0);
@@ -137,12 +95,11 @@ class CommitRunner final : public Runner {
  private:
   RTCDevice device_;
   RTCBuildQuality quality_;
-  std::size_t nv_, nt_;
-  AlignedBytes vertices_, indices_;
+  SceneBuffers buffers_;
 };
 
 // rtcBuildBVH into a new RTCBVH per run from a fresh copy of the primitives; only the build is
-// timed. The last run's tree is converted to our format in finish().
+// timed. The last run's tree is converted to our format in finish() and kept for take_tree().
 class BvhRunner final : public Runner {
  public:
   BvhRunner(RTCDevice device, RTCBuildQuality q, const EmbreeSettings& s, const Mesh& mesh,
@@ -186,18 +143,22 @@ class BvhRunner final : public Runner {
     r.builder = name();
     r.timed = "rtcBuildBVH call (primitive copy, rtcNewBVH, conversion and release not timed)";
     std::string error;
-    const Bvh ours = to_bvh(root_, mesh_.num_triangles(), settings_.max_leaf_size, error);
+    tree_ = to_bvh(root_, mesh_.num_triangles(), settings_.max_leaf_size, error);
     release();
     if (!error.empty()) {
+      tree_ = Bvh{};  // partial: not for tracing
       r.validation = error;
       return r;
     }
-    r.nodes = ours.nodes.size();
-    r.sah = sah_cost(ours);
-    const ValidationResult v = validate(ours, mesh_.view());
+    r.nodes = tree_.nodes.size();
+    r.sah = sah_cost(tree_);
+    const ValidationResult v = validate(tree_, mesh_.view());
     r.validation = v ? "ok" : v.message;
+    if (!v) tree_ = Bvh{};
     return r;
   }
+
+  [[nodiscard]] Bvh take_tree() override { return std::move(tree_); }
 
  private:
   void release() {
@@ -214,6 +175,7 @@ class BvhRunner final : public Runner {
   std::vector<RTCBuildPrimitive> work_;
   RTCBVH bvh_ = nullptr;
   void* root_ = nullptr;
+  Bvh tree_;  // the converted tree of the last run, after finish()
 };
 
 }  // namespace
@@ -258,6 +220,13 @@ std::vector<std::unique_ptr<Runner>> EmbreeBench::runners(const Mesh& mesh) {
   r.push_back(std::make_unique<CommitRunner>(impl_->device, RTC_BUILD_QUALITY_MEDIUM, mesh));
   r.push_back(std::make_unique<BvhRunner>(impl_->device, RTC_BUILD_QUALITY_LOW, impl_->settings, mesh, prims));
   r.push_back(std::make_unique<BvhRunner>(impl_->device, RTC_BUILD_QUALITY_MEDIUM, impl_->settings, mesh, prims));
+  return r;
+}
+
+std::vector<std::unique_ptr<Tracer>> EmbreeBench::tracers(const Mesh& mesh) {
+  std::vector<std::unique_ptr<Tracer>> r;
+  r.push_back(make_embree_tracer(impl_->device, RTC_BUILD_QUALITY_MEDIUM, mesh, impl_->settings.threads));
+  r.push_back(make_embree_tracer(impl_->device, RTC_BUILD_QUALITY_LOW, mesh, impl_->settings.threads));
   return r;
 }
 

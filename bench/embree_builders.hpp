@@ -1,6 +1,7 @@
 // Embree 3 as the comparison: rtcCommitScene of a triangle geometry and rtcBuildBVH into a
 // binary tree that is converted to our Node format (so sah_cost and validate run on it).
-// With Embree absent (embree_absent.cpp) `available()` is false and `runners` returns nothing.
+// Also Embree's own closest-hit traversal as the ray reference. With Embree absent
+// (embree_absent.cpp) `available()` is false and `runners` and `tracers` return nothing.
 #pragma once
 
 #include <memory>
@@ -9,6 +10,7 @@
 
 #include "hlbvh/mesh_io.hpp"
 #include "runner.hpp"
+#include "tracer.hpp"
 
 namespace hlbvh::bench {
 
@@ -34,6 +36,10 @@ class EmbreeBench {
   /// Runners of embree-commit-low, embree-commit-medium, embree-bvh-low, embree-bvh-medium.
   /// They keep references to `mesh` and to this object, which must outlive them.
   [[nodiscard]] std::vector<std::unique_ptr<Runner>> runners(const Mesh& mesh);
+
+  /// The ray reference: rtcIntersect1 on a committed scene of `mesh` at build quality MEDIUM,
+  /// then LOW (committed here, not timed). They keep a reference to this object's device.
+  [[nodiscard]] std::vector<std::unique_ptr<Tracer>> tracers(const Mesh& mesh);
 
  private:
   struct Impl;

@@ -20,6 +20,7 @@
 #include "hlbvh/options.hpp"
 #include "machine.hpp"
 #include "ours.hpp"
+#include "ray_bench.hpp"
 #include "report.hpp"
 #include "runner.hpp"
 #include "timing.hpp"
@@ -42,6 +43,8 @@ struct Args {
   bool no_sweep = false;
   std::string schedule = "interleaved";
   std::size_t bandwidth_mib = 512;
+  bool no_rays = false;
+  std::size_t diffuse_rays = std::size_t{1} << 19;
 };
 
 // Every *.ply / *.obj of ../shared/meshes next to the repository, else the shipped bunny.
@@ -117,6 +120,7 @@ int run(const Args& args) {
   info.repeat = args.repeat;
   info.schedule = args.schedule;
   info.options = describe(options, args.preset);
+  info.rays = !args.no_rays;
 
   std::optional<EmbreeBench> embree;
   if (EmbreeBench::available()) {
@@ -146,7 +150,8 @@ int run(const Args& args) {
     m.triangles = mesh.num_triangles();
     m.vertices = mesh.num_vertices();
     std::optional<BuilderResult> sweep;
-    if (!args.no_sweep) sweep = run_sweep(mesh, options);
+    Bvh sweep_tree;
+    if (!args.no_sweep) sweep = run_sweep(mesh, options, args.no_rays ? nullptr : &sweep_tree);
 
     HlbvhRunner ours(mesh, options);
     std::vector<std::unique_ptr<Runner>> theirs;
@@ -167,6 +172,22 @@ int run(const Args& args) {
     ours.stage_stats(m);
     m.bytes = pipeline_bytes(m.triangles, m.vertices, m.clusters, m.builders.front().nodes, options.morton_bits);
     m.bandwidth_floor_ms = m.bytes.total / info.bandwidth_bytes_per_s * 1000.0;
+
+    if (!args.no_rays) {
+      // The trees just built (the last timed run of each), in row order: hlbvh, sweep, then
+      // Embree's rtcBuildBVH trees (the commit runners have none).
+      std::vector<std::pair<std::string, Bvh>> trees;
+      trees.emplace_back("hlbvh", ours.take_tree());
+      trees.emplace_back("sweep", std::move(sweep_tree));
+      for (auto& r : theirs) trees.emplace_back(r->name(), r->take_tree());
+      theirs.clear();
+      RayBenchSettings rs;
+      rs.threads = threads;
+      rs.repeat = args.repeat;
+      rs.diffuse = args.diffuse_rays;
+      bench_rays(mesh, std::move(trees), embree ? embree->tracers(mesh) : std::vector<std::unique_ptr<Tracer>>{},
+                 rs, m);
+    }
     results.push_back(std::move(m));
   }
 
@@ -214,6 +235,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--bandwidth-mib", args.bandwidth_mib, "size of the bandwidth memcpy")
       ->check(CLI::Range(16, 65536))
+      ->capture_default_str();
+  app.add_flag("--no-rays", args.no_rays, "skip the ray throughput benchmark");
+  app.add_option("--rays", args.diffuse_rays, "diffuse rays per mesh in the ray benchmark")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 28))
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {

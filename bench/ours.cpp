@@ -30,8 +30,11 @@ BuilderResult HlbvhRunner::finish() {
   r.builder = name();
   r.timed = "hlbvh::build call (freeing the previous tree not timed)";
   describe_tree(last_, mesh_, r);  // the builder is deterministic: the last tree stands for all
+  valid_ = r.validation == "ok";
   return r;
 }
+
+Bvh HlbvhRunner::take_tree() { return valid_ ? std::move(last_) : Bvh{}; }
 
 void HlbvhRunner::stage_stats(MeshResult& out) const {
   out.stages_ms.clear();
@@ -50,15 +53,16 @@ void HlbvhRunner::stage_stats(MeshResult& out) const {
   out.clusters = timed.back().clusters;
 }
 
-BuilderResult run_sweep(const Mesh& mesh, const Options& options) {
+BuilderResult run_sweep(const Mesh& mesh, const Options& options, Bvh* tree) {
   BuilderResult r;
   r.builder = "sweep";
   r.timed = "hlbvh::build_sweep call, once, serial";
   const auto t0 = Clock::now();
-  const Bvh bvh = build_sweep(mesh.view(), options);
+  Bvh bvh = build_sweep(mesh.view(), options);
   r.ms = ms_since(t0);
   r.runs_ms = {r.ms};
   describe_tree(bvh, mesh, r);
+  if (tree) *tree = r.validation == "ok" ? std::move(bvh) : Bvh{};
   return r;
 }
 

@@ -1,6 +1,8 @@
 // Markdown table and JSON of the benchmark results.
 #include "report.hpp"
 
+#include "ray_report.hpp"
+
 #include <fmt/core.h>
 
 #include <fstream>
@@ -88,6 +90,7 @@ void print_markdown(const RunInfo& info, const std::vector<MeshResult>& meshes) 
                m.name, stages, m.stages_sum_ms, m.bandwidth_floor_ms, m.bytes.total / 1e6,
                machine_line(info));
   }
+  print_ray_markdown(info, meshes);
 }
 
 void write_json(const std::string& path, const RunInfo& info, const std::vector<MeshResult>& meshes) {
@@ -134,6 +137,11 @@ void write_json(const std::string& path, const RunInfo& info, const std::vector<
     for (const auto& [name, bytes] : m.bytes.terms) terms[name] = bytes;
     jm["model_bytes"] = {{"terms", terms}, {"total", m.bytes.total}};
     jm["bandwidth_floor_ms"] = m.bandwidth_floor_ms;
+    if (info.rays) {
+      const json rays = ray_json(m);
+      jm["ray_sets"] = rays["ray_sets"];
+      jm["rays"] = rays["rays"];
+    }
     list.push_back(jm);
   }
   j["meshes"] = list;

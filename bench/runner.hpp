@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "hlbvh/bvh.hpp"
 #include "results.hpp"
 
 namespace hlbvh::bench {
@@ -19,6 +20,9 @@ class Runner {
   /// After the last run: the row without its times (SAH, validation, nodes, what was timed),
   /// from the tree of the last run.
   [[nodiscard]] virtual BuilderResult finish() = 0;
+  /// After finish(): the last run's tree in our format, moved out, for the ray benchmark; empty
+  /// where the tree is not readable (embree-commit-*) or failed validation.
+  [[nodiscard]] virtual Bvh take_tree() { return {}; }
 };
 
 }  // namespace hlbvh::bench
