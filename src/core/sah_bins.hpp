@@ -65,27 +65,30 @@ struct BinSplit {
   bool valid;  // false when no boundary leaves both sides non-empty
 };
 
-/// `bins` holds 3 * f.bins entries, axis-major. Ties go to the lower axis, then the lower bin,
-/// so the choice is the same on every backend.
-HLBVH_HD inline BinSplit best_bin_split(const Bin* bins, int nbins, AreaScale s) {
+/// `bin(axis, i)` gives bin i of an axis (3 * nbins bins). Ties go to the lower axis, then the
+/// lower bin, so the choice is the same on every backend. Taking an accessor lets a caller read
+/// bins where they lie (on the GPU: no copy of them in per-thread memory).
+template <class BinAt>
+HLBVH_HD inline BinSplit best_bin_split_at(BinAt bin, int nbins, AreaScale s) {
   BinSplit best{0, 0, 0.0f, false};
   float right_area[kMaxBins];
   std::uint32_t right_count[kMaxBins];
   for (int axis = 0; axis < 3; ++axis) {
-    const Bin* b = bins + axis * nbins;
     Aabb acc = empty_box();
     std::uint32_t cnt = 0;
     for (int i = nbins - 1; i > 0; --i) {
-      acc = merge(acc, b[i].box);
-      cnt += b[i].count;
+      const Bin b = bin(axis, i);
+      acc = merge(acc, b.box);
+      cnt += b.count;
       right_area[i] = half_area(acc, s);
       right_count[i] = cnt;
     }
     acc = empty_box();
     cnt = 0;
     for (int i = 0; i < nbins - 1; ++i) {
-      acc = merge(acc, b[i].box);
-      cnt += b[i].count;
+      const Bin b = bin(axis, i);
+      acc = merge(acc, b.box);
+      cnt += b.count;
       if (cnt == 0 || right_count[i + 1] == 0) continue;
       const float cost = static_cast<float>(cnt) * half_area(acc, s) +
                          static_cast<float>(right_count[i + 1]) * right_area[i + 1];
@@ -93,6 +96,16 @@ HLBVH_HD inline BinSplit best_bin_split(const Bin* bins, int nbins, AreaScale s)
     }
   }
   return best;
+}
+
+/// The same over an array of 3 * nbins bins, axis-major.
+struct BinArray {
+  const Bin* bins;
+  int nbins;
+  HLBVH_HD Bin operator()(int axis, int i) const { return bins[axis * nbins + i]; }
+};
+HLBVH_HD inline BinSplit best_bin_split(const Bin* bins, int nbins, AreaScale s) {
+  return best_bin_split_at(BinArray{bins, nbins}, nbins, s);
 }
 
 }  // namespace hlbvh::core

@@ -57,6 +57,13 @@ HLBVH_HD inline core::Bin decode(const AtomicBin& a) {
   return {decode(a.box), a.count};
 }
 
+/// Bins read (and decoded) where the atomics left them.
+struct AtomicBinArray {
+  const AtomicBin* bins;
+  int nbins;
+  HLBVH_HD core::Bin operator()(int axis, int i) const { return decode(bins[axis * nbins + i]); }
+};
+
 /// The split chosen for a large task.
 struct TopDecision {
   int axis;  // -1: no useful boundary, split by count
@@ -180,11 +187,9 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
       if (!isbig[i]) return;
       const AtomicBin* tb = gb + static_cast<std::size_t>(rank[i]) * 3 * nb;
-      core::Bin local[3 * core::kMaxBins];
-      for (int k = 0; k < 3 * nb; ++k) local[k] = decode(tb[k]);
-      const core::BinSplit split = core::best_bin_split(local, nb, v.tree.scale);
+      const core::BinSplit split = core::best_bin_split_at(AtomicBinArray{tb, nb}, nb, v.tree.scale);
       TopDecision d{-1, 0, core::empty_box()};
-      for (int k = 0; k < nb; ++k) d.box = core::merge(d.box, local[k].box);
+      for (int k = 0; k < nb; ++k) d.box = core::merge(d.box, decode(tb[k]).box);
       if (split.valid) {
         d.axis = split.axis;
         d.bin = split.bin;
