@@ -14,14 +14,18 @@ struct CostModel {
   std::uint32_t max_leaf_size;
 };
 
+inline constexpr std::uint32_t kNotContiguous = 0xffffffffu;
+
 struct Subtree {
   float cost;           // SAH cost in scene area units (not normalised by the root)
   std::uint32_t prims;  // primitives below
   std::uint32_t size;   // output nodes: 1 for a leaf or a collapsed subtree
+  std::uint32_t first;  // first sorted slot when the primitives below are one sorted range
+                        // (always so in the bottom level), else kNotContiguous
 };
 
-HLBVH_HD inline Subtree leaf_subtree(std::uint32_t count, float area, const CostModel& m) {
-  return {m.intersection * static_cast<float>(count) * area, count, 1u};
+HLBVH_HD inline Subtree leaf_subtree(std::uint32_t count, float area, const CostModel& m, std::uint32_t first) {
+  return {m.intersection * static_cast<float>(count) * area, count, 1u, first};
 }
 
 /// Combines two children under a node of the given area. Sets `collapsed` when the node is
@@ -29,11 +33,12 @@ HLBVH_HD inline Subtree leaf_subtree(std::uint32_t count, float area, const Cost
 HLBVH_HD inline Subtree combine(const Subtree& l, const Subtree& r, float area, const CostModel& m,
                                 bool& collapsed) {
   const std::uint32_t prims = l.prims + r.prims;
+  const std::uint32_t first = (l.first != kNotContiguous && r.first == l.first + l.prims) ? l.first : kNotContiguous;
   const float split_cost = m.traversal * area + l.cost + r.cost;
   const float leaf_cost = m.intersection * static_cast<float>(prims) * area;
   collapsed = prims <= m.max_leaf_size && leaf_cost <= split_cost;
-  if (collapsed) return {leaf_cost, prims, 1u};
-  return {split_cost, prims, 1u + l.size + r.size};
+  if (collapsed) return {leaf_cost, prims, 1u, first};
+  return {split_cost, prims, 1u + l.size + r.size, first};
 }
 
 }  // namespace hlbvh::core

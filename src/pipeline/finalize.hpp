@@ -12,6 +12,9 @@
 
 namespace hlbvh::pipeline {
 
+/// node_dfs of a node inside a collapsed subtree whose root wrote everything.
+inline constexpr std::uint32_t kSkip = 0xfffffffeu;
+
 struct LayoutView {
   TreeView tree;
   std::uint32_t* node_dfs;       // output index, kInvalid inside a collapsed subtree
@@ -48,13 +51,35 @@ struct LayoutView {
     if (dfs != core::kInvalid) out[dfs] = make_node(tree.leaf_box(first, count), offset, kLeafFlag | count);
   }
 
-  /// Writes an inner node (as a leaf if collapsed) and places its children.
-  HLBVH_HD void visit(std::uint32_t id) const {
+  /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there.
+  HLBVH_HD void skip(std::uint32_t ref) const {
+    if (!core::is_leaf_ref(ref)) node_dfs[ref] = kSkip;
+  }
+
+  /// Writes an inner node (as a leaf if collapsed) and places its children. Returns false when
+  /// nothing below needs a visit: a collapsed subtree over one sorted range writes its primitives
+  /// at once, so its inside (most of the nodes the emission made) is never walked.
+  HLBVH_HD bool visit(std::uint32_t id) const {
     const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
     const std::uint32_t l = tree.children[2 * id], r = tree.children[2 * id + 1];
+    if (dfs == kSkip) {
+      skip(l);
+      skip(r);
+      return false;
+    }
     const core::Subtree sub = tree.node_sub[id];
     const bool visible = dfs != core::kInvalid;
     const bool collapsed = sub.size == 1;
+    if (collapsed && sub.first != core::kNotContiguous) {
+      if (visible) out[dfs] = make_node(tree.node_box[id], offset, kLeafFlag | sub.prims);
+      for (std::uint32_t k = 0; k < sub.prims; ++k) {
+        const std::uint32_t c = sorted[sub.first + k];
+        prims[offset + k] = orig ? orig[c] : c;
+      }
+      skip(l);
+      skip(r);
+      return false;
+    }
     const std::uint32_t ldfs = visible && !collapsed ? dfs + 1 : core::kInvalid;
     const std::uint32_t rdfs = visible && !collapsed ? dfs + 1 + size_of(l) : core::kInvalid;
     if (visible)
@@ -62,6 +87,7 @@ struct LayoutView {
                            : make_node(tree.node_box[id], ldfs, rdfs);
     assign(l, ldfs, offset);
     assign(r, rdfs, offset + prims_of(l));
+    return true;
   }
 
   /// Visits the nodes below `id` that no level pass visits (those built in one thread), in
@@ -76,7 +102,9 @@ struct LayoutView {
     }
     while (sp > 0) {
       const std::uint32_t x = stack[--sp];
-      visit(x);
+      // Below a skipped bottom node everything is serial and skipped too; below a top node there
+      // may be level-pass nodes that must learn they are skipped, so the walk goes on.
+      if (!visit(x) && !tree.is_top(x)) continue;
       for (int side = 1; side >= 0; --side) {
         const std::uint32_t c = tree.children[2 * x + side];
         if (!core::is_leaf_ref(c) && !parallel[c]) stack[sp++] = c;
@@ -93,8 +121,7 @@ void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* lev
     be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
       const std::uint32_t id = level[i];
       if (id == core::kInvalid) return;
-      lv.visit(id);
-      lv.visit_serial_children(id);
+      if (lv.visit(id) || lv.tree.is_top(id)) lv.visit_serial_children(id);
     }, 16);  // an item may visit a whole subtree built in one thread
   }
 }
@@ -115,10 +142,7 @@ void finalize(B& be, BuildState<B, Key>& s) {
   const bool serial_root = !core::is_leaf_ref(root) && be.read(s.parallel.data() + root) == 0;
   be.for_each(1, [=] HLBVH_LAMBDA(std::uint32_t) {
     lv.assign(root, 0u, 0u);
-    if (serial_root) {
-      lv.visit(root);
-      lv.visit_serial_children(root);
-    }
+    if (serial_root && (lv.visit(root) || lv.tree.is_top(root))) lv.visit_serial_children(root);
   });
   // Step: the top level, then the bottom level, each from its first level down.
   visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets);

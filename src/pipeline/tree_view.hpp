@@ -37,7 +37,7 @@ struct TreeView {
       const std::uint32_t first = core::ref_index(ref);
       const std::uint32_t count = leaf_count[first];
       const core::Aabb b = leaf_box(first, count);
-      return {b, core::leaf_subtree(count, core::half_area(b, scale), cost)};
+      return {b, core::leaf_subtree(count, core::half_area(b, scale), cost, first)};
     }
     return {node_box[ref], node_sub[ref]};
   }
