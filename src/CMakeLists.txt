@@ -13,7 +13,6 @@ add_library(hlbvh
   query/closest_points.cpp
   query/overlaps.cpp
   query/refit.cpp
-  backend/cuda/device_bvh.cpp
 )
 add_library(hlbvh::hlbvh ALIAS hlbvh)
 target_include_directories(hlbvh
@@ -23,7 +22,8 @@ target_link_libraries(hlbvh PUBLIC TBB::tbb)
 target_compile_options(hlbvh PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${HLBVH_STRICT_FP} -Wall -Wextra>)
 
 if(HLBVH_HAVE_CUDA)
-  add_library(hlbvh_cuda STATIC backend/cuda/cuda_build.cu)
+  # device_bvh.cpp lives with the code that creates DeviceBvh objects (static link order).
+  add_library(hlbvh_cuda STATIC backend/cuda/cuda_build.cu backend/cuda/device_bvh.cpp)
   target_include_directories(hlbvh_cuda
     PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
     PRIVATE ${PROJECT_SOURCE_DIR}/src)
@@ -46,7 +46,7 @@ if(HLBVH_HAVE_CUDA)
   target_compile_definitions(hlbvh PRIVATE HLBVH_WITH_CUDA=1)
 else()
   # The device API of include/hlbvh/cuda.hpp links and throws InvalidOption.
-  target_sources(hlbvh PRIVATE backend/cuda/cuda_stubs.cpp)
+  target_sources(hlbvh PRIVATE backend/cuda/cuda_stubs.cpp backend/cuda/device_bvh.cpp)
 endif()
 
 # Mesh files through assimp; the CLI, tests and benchmarks use it, the core library does not.
