@@ -44,6 +44,19 @@ void device_batch(const Bvh& bvh, std::size_t count, QueryStats* stats, Device&&
 }
 #endif
 
+/// An empty tree: every ray misses.
+template <bool Any, class Out>
+void fill_misses(Out* out, std::size_t count, QueryStats* stats) {
+  for (std::size_t i = 0; i < count; ++i) {
+    if constexpr (Any) {
+      out[i] = 0;
+    } else {
+      out[i] = query::miss_hit();
+    }
+  }
+  empty_batch(count, stats);
+}
+
 template <bool Any, class Out>
 void ray_batch(const Bvh& bvh, const TriangleMeshView& mesh, const Ray* rays, std::size_t count, Out* out,
                QueryStats* stats, const QueryOptions& options) {
@@ -53,14 +66,7 @@ void ray_batch(const Bvh& bvh, const TriangleMeshView& mesh, const Ray* rays, st
   query::check_array(out, count, what, "out");
   const bool cuda = query::on_cuda(options);
   if (bvh.empty()) {
-    for (std::size_t i = 0; i < count; ++i) {
-      if constexpr (Any) {
-        out[i] = 0;
-      } else {
-        out[i] = query::miss_hit();
-      }
-    }
-    empty_batch(count, stats);
+    fill_misses<Any>(out, count, stats);
     return;
   }
   const Node* nodes = bvh.nodes.data();
@@ -123,14 +129,7 @@ void box_ray_batch(const Bvh& bvh, const Ray* rays, std::size_t count, Out* out,
   query::check_array(out, count, what, "out");
   if (options.backend == Backend::cuda) throw InvalidOption(std::string(what) + ": callbacks run on the CPU only");
   if (bvh.empty()) {
-    for (std::size_t i = 0; i < count; ++i) {
-      if constexpr (Any) {
-        out[i] = 0;
-      } else {
-        out[i] = query::miss_hit();
-      }
-    }
-    empty_batch(count, stats);
+    fill_misses<Any>(out, count, stats);
     return;
   }
   query::with_threads(options.threads, [&] {
