@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <utility>
 #include <vector>
 
 #include "core/aabb.hpp"
@@ -73,6 +75,9 @@ struct BuildState {
   Buf<std::uint32_t> node_offset;
   Buf<Node> out_nodes;
   Buf<std::uint32_t> out_prims;
+  /// Where finalize writes instead of out_nodes / out_prims, when set: memory the caller owns
+  /// and the backend can write (the CPU backend writes straight into the returned Bvh).
+  std::function<std::pair<Node*, std::uint32_t*>(std::uint32_t nodes, std::uint32_t prims)> output_memory;
   std::uint32_t out_node_count = 0;
 };
 

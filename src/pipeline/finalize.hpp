@@ -4,6 +4,8 @@
 // the order in which work queues were filled, so the bytes are the same on every run.
 #pragma once
 
+#include <tuple>
+
 #include "hlbvh/node.hpp"
 #include "pipeline/bounds.hpp"
 #include "pipeline/build_state.hpp"
@@ -130,12 +132,20 @@ template <class B, class Key>
 void finalize(B& be, BuildState<B, Key>& s) {
   const std::uint32_t root = s.root;
   s.out_node_count = core::is_leaf_ref(root) ? 1u : be.read(s.node_sub.data() + root).size;
-  s.out_nodes = be.template alloc<Node>(s.out_node_count);
-  s.out_prims = be.template alloc<std::uint32_t>(s.n);
+  Node* out_nodes = nullptr;
+  std::uint32_t* out_prims = nullptr;
+  if (s.output_memory) {
+    std::tie(out_nodes, out_prims) = s.output_memory(s.out_node_count, s.n);
+  } else {
+    s.out_nodes = be.template alloc<Node>(s.out_node_count);
+    s.out_prims = be.template alloc<std::uint32_t>(s.n);
+    out_nodes = s.out_nodes.data();
+    out_prims = s.out_prims.data();
+  }
   s.node_dfs = be.template alloc<std::uint32_t>(s.node_capacity);
   s.node_offset = be.template alloc<std::uint32_t>(s.node_capacity);
-  const LayoutView lv{tree_view(s), s.node_dfs.data(), s.node_offset.data(), s.out_nodes.data(),
-                      s.out_prims.data(), s.sorted.data(), s.orig.data(), s.parallel.data()};
+  const LayoutView lv{tree_view(s), s.node_dfs.data(), s.node_offset.data(), out_nodes,
+                      out_prims, s.sorted.data(), s.orig.data(), s.parallel.data()};
 
   // Step: the root is output node 0 and starts at slot 0; if one thread built it, that thread's
   // subtree is visited here.

@@ -22,18 +22,18 @@ template <class Key, class Src>
 Bvh build_on_cpu(const Src& src, const Options& options) {
   cpu::Backend be;
   pipeline::BuildState<cpu::Backend, Key> state;
+  Bvh bvh;
+  // Finalize writes straight into the result: no second copy of the output.
+  state.output_memory = [&bvh](std::uint32_t nodes, std::uint32_t prims) {
+    bvh.nodes.resize(nodes);
+    bvh.prim_order.resize(prims);
+    return std::pair<Node*, std::uint32_t*>{bvh.nodes.data(), bvh.prim_order.data()};
+  };
   const pipeline::PipelineOutcome r = pipeline::run_pipeline(be, src, pipeline::build_params(options), state);
   if (r.bad_index_primitive != core::kInvalid) pipeline::throw_index_error(src, r.bad_index_primitive);
 
-  Bvh bvh;
   bvh.max_leaf_size = static_cast<std::uint32_t>(options.max_leaf_size);
   bvh.input_primitives = src.count;
-  if (r.valid > 0) {
-    bvh.nodes.resize(state.out_node_count);
-    bvh.prim_order.resize(r.valid);
-    be.download(bvh.nodes.data(), state.out_nodes.data(), state.out_node_count);
-    be.download(bvh.prim_order.data(), state.out_prims.data(), r.valid);
-  }
   pipeline::fill_stats(bvh.stats, r, src.count, "cpu", be.peak_bytes() + pipeline::output_bytes(bvh));
   return bvh;
 }
