@@ -51,7 +51,7 @@ add_subdirectory(src)
 if(HLBVH_TOOLS)
   add_subdirectory(tools)
 endif()
-if(HLBVH_BENCH)
+if(HLBVH_BENCH AND HLBVH_TOOLS)  # the benchmark traces the renderer's camera rays
   add_subdirectory(bench)
 endif()
 if(HLBVH_PYTHON)

@@ -16,7 +16,7 @@ add_executable(hlbvh_bench
   ray_report.cpp
 )
 target_link_libraries(hlbvh_bench PRIVATE
-  hlbvh hlbvh_io TBB::tbb CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+  hlbvh hlbvh_io hlbvh_render TBB::tbb CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_options(hlbvh_bench PRIVATE -Wall -Wextra)
 # Default meshes: ../shared/meshes next to the repository when it exists, else scenes/bunny.ply.
 target_compile_definitions(hlbvh_bench PRIVATE HLBVH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,6 +1,8 @@
 // Primary and diffuse ray sets.
 #include "rays.hpp"
 
+#include "renderer.hpp"
+
 #include <fmt/core.h>
 
 #include <algorithm>
@@ -84,35 +86,14 @@ void set_ray(Ray& r, const P3& origin, const P3& dir) {
 RaySet primary_rays(const Mesh& mesh, int width, int height) {
   P3 lo, hi;
   mesh_box(mesh, lo, hi);
-  // tools/renderer.cpp fit_camera(), in double.
-  const double fov_deg = 45.0;
-  const P3 look = {lo[0] * 0.5 + hi[0] * 0.5, lo[1] * 0.5 + hi[1] * 0.5, lo[2] * 0.5 + hi[2] * 0.5};
-  const P3 half = {hi[0] * 0.5 - lo[0] * 0.5, hi[1] * 0.5 - lo[1] * 0.5, hi[2] * 0.5 - lo[2] * 0.5};
-  double radius = std::sqrt(dot(half, half));
-  if (!(radius > 0)) radius = 1.0;
-  const double tan_v = std::tan(fov_deg * kPi / 360.0);
-  const double aspect = double(width) / double(height);
-  const double dist = radius / std::sin(std::atan(std::min(tan_v, tan_v * aspect))) * 1.02;
-  const P3 view = normalised({1.0, 0.7, 1.4});
-  const P3 eye = {look[0] + view[0] * dist, look[1] + view[1] * dist, look[2] + view[2] * dist};
-  const P3 forward = normalised(sub(look, eye));
-  const P3 right = normalised(cross(forward, {0, 1, 0}));
-  const P3 up = cross(right, forward);
-
+  // The renderer's own camera and rays, so the benchmark traces what `hlbvh render` shows.
+  const render::Point flo{float(lo[0]), float(lo[1]), float(lo[2])}, fhi{float(hi[0]), float(hi[1]), float(hi[2])};
+  const render::Camera cam = render::fit_camera(flo, fhi, width, height);
   RaySet s;
   s.name = "primary";
-  s.how = fmt::format("{}x{} pinhole, fov 45°, eye ({:.4g}, {:.4g}, {:.4g}) looking at the box centre", width,
-                      height, eye[0], eye[1], eye[2]);
-  s.rays.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
-  for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      const double px = (2.0 * (x + 0.5) / width - 1.0) * tan_v * aspect;
-      const double py = (1.0 - 2.0 * (y + 0.5) / height) * tan_v;
-      P3 d;
-      for (int k = 0; k < 3; ++k) d[k] = forward[k] + px * right[k] + py * up[k];
-      set_ray(s.rays[static_cast<std::size_t>(y) * width + x], eye, normalised(d));
-    }
-  }
+  s.how = fmt::format("{}x{} pinhole, fov {:.0f}°, eye ({:.4g}, {:.4g}, {:.4g}) looking at the box centre", width,
+                      height, cam.fov_deg, cam.eye[0], cam.eye[1], cam.eye[2]);
+  s.rays = render::primary_rays(cam, width, height);
   return s;
 }
 

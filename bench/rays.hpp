@@ -18,10 +18,8 @@ struct RaySet {
   std::vector<Ray> rays;
 };
 
-/// A pinhole camera with the auto-camera rule of tools/renderer.cpp: it looks at the centre of
-/// the box of the valid triangles from direction (1, 0.7, 1.4), up +y, vertical fov 45°, at the
-/// distance where the box's bounding sphere fits the narrower field of view (times 1.02). One
-/// ray per pixel centre, row by row from the top; directions of unit length, t in [0, inf].
+/// The primary rays of `hlbvh render`: render::fit_camera on the box of the valid triangles and
+/// render::primary_rays, one ray per pixel centre.
 [[nodiscard]] RaySet primary_rays(const Mesh& mesh, int width, int height);
 
 /// `count` rays from random surface points: a triangle chosen with probability proportional to
