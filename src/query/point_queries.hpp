@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "core/vec3.hpp"
 #include "hlbvh/config.hpp"
 #include "hlbvh/query.hpp"
 #include "query/closest_point.hpp"
@@ -47,7 +48,9 @@ HLBVH_HD inline ClosestPoint to_closest_point(const float* p, const NearestHit& 
   return out;
 }
 
-HLBVH_HD inline bool usable_point(const float* p) { return finite_f(p[0]) && finite_f(p[1]) && finite_f(p[2]); }
+HLBVH_HD inline bool usable_point(const float* p) {
+  return core::is_finite(p[0]) && core::is_finite(p[1]) && core::is_finite(p[2]);
+}
 
 /// The squared search bound for max_distance: the square of the next float up, so that every
 /// candidate whose float distance can round to <= max_distance is inside it.

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 
+#include "core/vec3.hpp"
 #include "hlbvh/config.hpp"
 #include "hlbvh/query.hpp"
 #include "query/mesh_triangles.hpp"
@@ -17,7 +18,7 @@ namespace hlbvh::query {
 HLBVH_HD inline bool usable_ray(const Ray& r, TraceRay& out) {
   bool nonzero = false;
   for (int k = 0; k < 3; ++k) {
-    if (!finite_f(r.origin[k]) || !finite_f(r.dir[k])) return false;
+    if (!core::is_finite(r.origin[k]) || !core::is_finite(r.dir[k])) return false;
     nonzero = nonzero || r.dir[k] != 0.0f;
     out.org[k] = r.origin[k];
     out.dir[k] = r.dir[k];

@@ -15,6 +15,7 @@
 #pragma once
 
 #include "hlbvh/config.hpp"
+#include "core/vec3.hpp"
 #include "query/scalars.hpp"
 
 namespace hlbvh::query {
@@ -75,14 +76,14 @@ HLBVH_HD inline bool intersect_triangle(const RaySpace& s, const float* a, const
   float v = ax * cy - ay * cx;
   float w = bx * ay - by * ax;
   float t_out, u_out, v_out;
-  const bool float_ok = u != 0.0f && v != 0.0f && w != 0.0f && finite_f(u) && finite_f(v) && finite_f(w);
+  const bool float_ok = u != 0.0f && v != 0.0f && w != 0.0f && core::is_finite(u) && core::is_finite(v) && core::is_finite(w);
   float det = 0.0f, t_num = 0.0f;
   if (float_ok) {
     if ((u < 0.0f || v < 0.0f || w < 0.0f) && (u > 0.0f || v > 0.0f || w > 0.0f)) return false;
     det = u + v + w;
     t_num = u * (s.sz * az) + v * (s.sz * bz) + w * (s.sz * cz);
   }
-  if (float_ok && finite_f(det) && finite_f(t_num)) {
+  if (float_ok && core::is_finite(det) && core::is_finite(t_num)) {
     const float rcp = 1.0f / det;
     t_out = t_num * rcp;
     u_out = v * rcp;

@@ -12,8 +12,7 @@ namespace hlbvh::query {
 inline constexpr std::uint32_t kNone = 0xffffffffu;
 
 HLBVH_HD inline float abs_f(float x) { return x < 0.0f ? -x : x; }
-HLBVH_HD inline bool finite_f(float x) { return (x - x) == 0.0f; }  // false for NaN and +-inf
-HLBVH_HD inline bool finite_d(double x) { return (x - x) == 0.0; }
+HLBVH_HD inline bool finite_d(double x) { return (x - x) == 0.0; }  // core::is_finite for doubles
 // constexpr, so nvcc (--expt-relaxed-constexpr) takes them in device code.
 HLBVH_HD inline float inf_f() { return std::numeric_limits<float>::infinity(); }
 HLBVH_HD inline float nan_f() { return std::numeric_limits<float>::quiet_NaN(); }
