@@ -35,12 +35,6 @@ struct MortonFrame {
   Vec3 inv_half;  // 1 / ((hi - lo) / 2), 0 on a flat axis
 };
 
-HLBVH_HD inline float inverse_or_zero(float h) {
-  if (!(h > 0.0f)) return 0.0f;
-  const float inv = 1.0f / h;
-  return inv <= 3e38f ? inv : 3e38f;
-}
-
 /// Cubic cells: one scale for all axes (the largest extent). Stretching each axis to the unit
 /// interval instead would make the cells of a flat scene (terrain) thin slabs, and the spatial
 /// median would then split the flat axis first, which costs dearly in SAH.

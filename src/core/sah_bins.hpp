@@ -24,10 +24,6 @@ HLBVH_HD inline void bin_add(Bin& b, const Aabb& box, std::uint32_t weight) {
   b.count += weight;
 }
 
-HLBVH_HD inline void bin_merge(Bin& a, const Bin& b) {
-  a.box = merge(a.box, b.box);
-  a.count += b.count;
-}
 
 /// Maps centroids to bins along the three axes of a task's centroid bounds.
 struct BinFrame {
@@ -36,16 +32,10 @@ struct BinFrame {
   int bins;
 };
 
-HLBVH_HD inline float inverse_half_or_zero(float h) {
-  if (!(h > 0.0f)) return 0.0f;
-  const float inv = 1.0f / h;
-  return inv <= 3e38f ? inv : 3e38f;
-}
-
 HLBVH_HD inline BinFrame make_bin_frame(const Aabb& cbounds, int bins) {
   const Vec3 h = half_extent(cbounds.lo, cbounds.hi);
   return {{cbounds.lo.x * 0.5f, cbounds.lo.y * 0.5f, cbounds.lo.z * 0.5f},
-          {inverse_half_or_zero(h.x), inverse_half_or_zero(h.y), inverse_half_or_zero(h.z)},
+          {inverse_or_zero(h.x), inverse_or_zero(h.y), inverse_or_zero(h.z)},
           bins};
 }
 

@@ -36,6 +36,13 @@ HLBVH_HD inline Vec3 half_extent(const Vec3& lo, const Vec3& hi) {
 /// Turns -0 into +0 so that min/max give the same bits whatever the order of their operands.
 HLBVH_HD inline float canonical_zero(float v) { return v + 0.0f; }
 
+/// 1 / h for a positive extent h (clamped to stay finite for a subnormal one), 0 for a flat one.
+HLBVH_HD inline float inverse_or_zero(float h) {
+  if (!(h > 0.0f)) return 0.0f;
+  const float inv = 1.0f / h;
+  return inv <= 3e38f ? inv : 3e38f;
+}
+
 HLBVH_HD inline bool is_finite(float v) {
   // v - v is NaN for NaN and +-Inf, 0 otherwise; the comparison is false for NaN.
   return (v - v) == 0.0f;
