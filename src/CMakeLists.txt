@@ -18,7 +18,7 @@ add_library(hlbvh::hlbvh ALIAS hlbvh)
 target_include_directories(hlbvh
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(hlbvh PUBLIC TBB::tbb)
+target_link_libraries(hlbvh PUBLIC TBB::tbb TBB::tbbmalloc)
 target_compile_options(hlbvh PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${HLBVH_STRICT_FP} -Wall -Wextra>)
 
 if(HLBVH_HAVE_CUDA)

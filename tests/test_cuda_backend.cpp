@@ -453,10 +453,11 @@ TEST_F(CudaTest, AResourceThatThrowsPropagates) {
 class GpuLikeBackend : public cpu::Backend {
  public:
   static constexpr std::uint32_t kTopChunk = 1;
+  static constexpr std::uint32_t kBottomBlock = 0;
   explicit GpuLikeBackend(std::uint32_t seed) : rng_(seed) {}
 
   template <class Task, int K, class F>
-  std::uint32_t push_queue(std::uint32_t n, F f, Task* out) {
+  std::uint32_t push_queue(std::uint32_t n, F f, Task* out, std::uint32_t /*grain*/ = 0) {
     const std::uint32_t warps = (n + 31) / 32;
     std::vector<std::uint32_t> order(warps);
     std::iota(order.begin(), order.end(), 0u);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <numeric>
 #include <random>
@@ -18,8 +19,23 @@ namespace {
 
 using State = pipeline::BuildState<cpu::Backend, std::uint32_t>;
 
+/// The CPU backend without depth-first blocks: the bottom level goes breadth-first through the
+/// queues down to small serial tasks, as on the GPU, and leaves its nodes in the build arrays.
+class BreadthFirstBackend : public cpu::Backend {
+ public:
+  static constexpr std::uint32_t kBottomBlock = 0;
+};
+using BreadthFirstState = pipeline::BuildState<BreadthFirstBackend, std::uint32_t>;
+
+/// Blocks of at most 64 primitives: level passes above, blocks below, on small scenes too.
+class SmallBlockBackend : public cpu::Backend {
+ public:
+  static constexpr std::uint32_t kBottomBlock = 64;
+};
+
 /// Runs the stages up to (not including) the top level.
-void run_bottom(cpu::Backend& be, const test::Scene& scene, const Options& o, State& s) {
+template <class B, class S>
+void run_bottom(B& be, const test::Scene& scene, const Options& o, S& s) {
   s.params = pipeline::build_params(o);
   ASSERT_EQ(pipeline::prepare(be, pipeline::triangle_source(scene.view()), s), core::kInvalid);
   ASSERT_GT(s.n, 0u);
@@ -78,7 +94,7 @@ TEST(Stages, MortonCodesAreSortedAndClustersAreTheirRuns) {
 }
 
 /// Serial spatial-median emission of one range; returns the reference to the node.
-std::uint32_t serial_emit(const State& s, std::uint32_t b, std::uint32_t e, std::vector<std::uint32_t>& children,
+std::uint32_t serial_emit(const BreadthFirstState& s, std::uint32_t b, std::uint32_t e, std::vector<std::uint32_t>& children,
                           std::vector<std::uint32_t>& leaf_count) {
   const std::uint32_t* codes = s.codes.data();
   const std::uint32_t size = e - b;
@@ -111,8 +127,8 @@ TEST(Stages, BottomEmissionMatchesSerialSplitsOnDistinctCodes) {
   // skipped by the serial version and checked by the invariants test below.
   for (std::uint32_t seed : {1u, 2u, 3u}) {
     const test::Scene scene = test::uniform_scene(3000, seed);
-    cpu::Backend be;
-    State s;
+    BreadthFirstBackend be;
+    BreadthFirstState s;
     run_bottom(be, scene, with_clusters(6), s);
     std::vector<std::uint32_t> children(2 * s.n, core::kInvalid), leaf_count(s.n, 0);
     std::size_t compared = 0;
@@ -139,8 +155,8 @@ TEST(Stages, BottomEmissionOfEqualCodesSplitsSpatiallyAndBoundsAreExact) {
   // Every triangle in one tiny region: all codes equal, every split is the re-quantised one.
   test::Scene scene = test::uniform_scene(2000, 9, 1.0f);
   scene.add({1000, 1000, 1000}, {1000, 1000, 1001}, {1000, 1001, 1000});  // stretches the bounds
-  cpu::Backend be;
-  State s;
+  BreadthFirstBackend be;
+  BreadthFirstState s;
   run_bottom(be, scene, with_clusters(3), s);
   const pipeline::TreeView tv = pipeline::tree_view(s);
   std::function<core::Aabb(std::uint32_t, std::uint32_t&)> check = [&](std::uint32_t ref, std::uint32_t& prims) {
@@ -169,6 +185,55 @@ TEST(Stages, BottomEmissionOfEqualCodesSplitsSpatiallyAndBoundsAreExact) {
   std::vector<std::uint32_t> ids(s.sorted.data(), s.sorted.data() + s.n);
   std::sort(ids.begin(), ids.end());
   for (std::uint32_t i = 0; i < s.n; ++i) ASSERT_EQ(ids[i], i);
+}
+
+/// The whole pipeline on backend B; the output nodes and primitive order.
+template <class B, class Key>
+std::pair<std::vector<Node>, std::vector<std::uint32_t>> build_on(const test::Scene& scene, const Options& o) {
+  B be;
+  pipeline::BuildState<B, Key> s;
+  const pipeline::PipelineOutcome r = pipeline::run_pipeline(be, pipeline::triangle_source(scene.view()),
+                                                             pipeline::build_params(o), s);
+  EXPECT_EQ(r.bad_index_primitive, core::kInvalid);
+  if (r.valid == 0) return {};
+  return {std::vector<Node>(s.out_nodes.data(), s.out_nodes.data() + s.out_node_count),
+          std::vector<std::uint32_t>(s.out_prims.data(), s.out_prims.data() + r.valid)};
+}
+
+bool same_nodes(const std::vector<Node>& a, const std::vector<Node>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Node)) == 0;
+}
+
+TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
+  // Depth-first blocks (the CPU's bottom level) must give the bytes of the breadth-first
+  // emission (the GPU's): splits, collapses and layout alike, with tasks above and below the
+  // block size, runs of equal codes and primitives at one point.
+  test::Scene equal = test::uniform_scene(3000, 9, 1.0f);
+  equal.add({1000, 1000, 1000}, {1000, 1000, 1001}, {1000, 1001, 1000});
+  const test::Scene scenes[] = {test::uniform_scene(20000, 1), test::clustered_scene(20000, 2),
+                                test::teapot_stadium_scene(20000, 3), test::one_point_scene(3000, 4),
+                                test::grid_scene(100, 100, 5), equal, test::uniform_scene(1, 6),
+                                test::uniform_scene(40, 7)};
+  std::vector<Options> options(4);
+  options[1].cluster_bits = 3;   // few, large clusters: level passes first, then blocks
+  options[2].max_leaf_size = 1;  // no collapse
+  options[3].morton_bits = 63;
+  options[3].cluster_bits = 9;
+  for (const test::Scene& scene : scenes) {
+    for (std::size_t k = 0; k < options.size(); ++k) {
+      const Options& o = options[k];
+      auto run = [&](auto tag) {
+        using B = decltype(tag);
+        return o.morton_bits == 63 ? build_on<B, std::uint64_t>(scene, o) : build_on<B, std::uint32_t>(scene, o);
+      };
+      const auto want = run(BreadthFirstBackend{});
+      ASSERT_FALSE(want.first.empty());
+      for (const auto& got : {run(cpu::Backend{}), run(SmallBlockBackend{})}) {
+        EXPECT_TRUE(same_nodes(got.first, want.first)) << scene.name << " options " << k;
+        EXPECT_EQ(got.second, want.second) << scene.name << " options " << k;
+      }
+    }
+  }
 }
 
 /// Serial full-sweep SAH of a small top-level task over `list` (clusters in permutation order),

@@ -5,12 +5,16 @@
 // the Morton split of a grid fitted to that range. A single primitive becomes a leaf, and so do
 // primitives at one point that fit in a leaf (more are split by count). Tasks of at most
 // kSerialBottomTask primitives build their whole subtree in one thread, boxes included: the last
-// levels hold most nodes, and this keeps them in cache and out of the level loop.
+// levels hold most nodes, and this keeps them in cache and out of the level loop. Backends with
+// kBottomBlock > 0 (the CPU) go further: tasks up to that size are built depth-first into
+// output-format blocks (pipeline/bottom_block.hpp), the same tree in one pass.
 #pragma once
 
+#include <algorithm>
 #include <utility>
 
 #include "core/emit.hpp"
+#include "pipeline/bottom_block.hpp"
 #include "pipeline/bottom_split.hpp"
 #include "pipeline/build_state.hpp"
 #include "pipeline/tree_view.hpp"
@@ -33,7 +37,7 @@ void allocate_nodes(B& be, BuildState<B, Key>& s) {
   s.node_box = be.template alloc<core::Aabb>(s.node_capacity);
   s.node_sub = be.template alloc<core::Subtree>(s.node_capacity);
   s.parallel = be.template alloc<std::uint8_t>(s.node_capacity);
-  be.fill(s.parallel.data(), s.node_capacity, std::uint8_t{0});
+  be.fill(s.parallel.data(), s.node_capacity, kSerialNode);
   s.leaf_count = be.template alloc<std::uint32_t>(n);
   s.external = be.template alloc<std::uint32_t>(c + 1);
 }
@@ -42,6 +46,9 @@ template <class B, class Key>
 void emit_bottom(B& be, BuildState<B, Key>& s) {
   allocate_nodes(be, s);
   const std::uint32_t n = s.n;
+  constexpr std::uint32_t kBlock = B::kBottomBlock;
+  if constexpr (kBlock > 0) s.blocks = be.template alloc<Node>(2 * static_cast<std::size_t>(n));
+  Node* blocks = s.blocks.data();
   auto queue_a = be.template alloc<BottomTask>(n);
   auto queue_b = be.template alloc<BottomTask>(n);
   s.bottom_levels = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(n));
@@ -70,12 +77,23 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
     std::uint32_t* level = levels + level_base;
     const BottomTask* in = cur;
     const std::uint32_t tasks = count;
+    // A queue chunk should hold a few thousand primitives: many per chunk when tasks are tiny,
+    // one task per chunk when each is a whole block.
+    const std::uint32_t grain = static_cast<std::uint32_t>(
+        std::min<std::uint64_t>(256, std::max<std::uint64_t>(1, 4096ull * count / n)));
     count = be.template push_queue<BottomTask, 2>(
         count,
         [=] HLBVH_LAMBDA(std::uint32_t i) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
+          if constexpr (kBlock > 0) {
+            if (t.end - t.begin <= kBlock) {
+              build_bottom_block(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
+                                 t.same_point != 0);
+              return out;
+            }
+          }
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);
             return out;
@@ -86,13 +104,13 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           const std::uint32_t id = make_bottom_node(tv, external, t.slot, t.begin, t.end, split);
           if (id == core::kInvalid) return out;
           level[i] = id;
-          parallel[id] = 1;
+          parallel[id] = kLevelNode;
           const std::uint32_t flag = same_point ? 1u : 0u;
           out.push(BottomTask{core::child_slot(id, 0), t.begin, split, flag});
           out.push(BottomTask{core::child_slot(id, 1), split, t.end, flag});
           return out;
         },
-        next);
+        next, grain);
     s.bottom_level_offsets.push_back(level_base + tasks);
     std::swap(cur, next);
   }

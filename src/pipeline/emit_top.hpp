@@ -267,7 +267,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
           v.link(t.slot, id);
           v.tree.node_box[id] = d.box;
           level[i] = id;
-          parallel[id] = 1;
+          parallel[id] = kLevelNode;
           const std::uint32_t lo[2] = {t.begin, m}, hi[2] = {m, t.end};
           for (std::uint32_t side = 0; side < 2; ++side) {
             if (hi[side] - lo[side] == 1)

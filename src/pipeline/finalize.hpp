@@ -25,7 +25,8 @@ struct LayoutView {
   std::uint32_t* prims;
   const std::uint32_t* sorted;   // compact primitive of each sorted slot
   const std::uint32_t* orig;     // input index of each compact primitive (null: identity)
-  const std::uint8_t* parallel;  // 1: visited by a level pass; 0: by whoever visits its parent
+  const std::uint8_t* parallel;  // kLevelNode, kSerialNode or kBlockRoot (bottom_block.hpp)
+  const Node* blocks;            // depth-first blocks of the bottom tasks, if the backend makes them
 
   HLBVH_HD static Node make_node(const core::Aabb& b, std::uint32_t a, std::uint32_t w) {
     return Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
@@ -62,6 +63,7 @@ struct LayoutView {
   /// nothing below needs a visit: a collapsed subtree over one sorted range writes its primitives
   /// at once, so its inside (most of the nodes the emission made) is never walked.
   HLBVH_HD bool visit(std::uint32_t id) const {
+    if (parallel[id] == kBlockRoot) return false;  // its place is known; copy_block does the rest
     const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
     const std::uint32_t l = tree.children[2 * id], r = tree.children[2 * id + 1];
     if (dfs == kSkip) {
@@ -92,6 +94,30 @@ struct LayoutView {
     return true;
   }
 
+  /// Copies a block to its place: child indices move by the root's output index, leaves' first
+  /// slots by the root's first slot. Under a leaf that wrote everything there is nothing to do.
+  HLBVH_HD void copy_block(std::uint32_t id) const {
+    const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
+    if (dfs == kSkip) return;
+    const core::Subtree sub = tree.node_sub[id];
+    for (std::uint32_t k = 0; k < sub.prims; ++k) {
+      const std::uint32_t c = sorted[sub.first + k];
+      prims[offset + k] = orig ? orig[c] : c;
+    }
+    if (dfs == core::kInvalid) return;  // inside a collapsed top-level subtree: primitives only
+    const Node* src = blocks + 2 * static_cast<std::size_t>(sub.first);
+    for (std::uint32_t j = 0; j < sub.size; ++j) {
+      Node nd = src[j];
+      if (is_leaf(nd)) {
+        nd.a += offset;
+      } else {
+        nd.a += dfs;
+        nd.b += dfs;
+      }
+      out[dfs + j] = nd;
+    }
+  }
+
   /// Visits the nodes below `id` that no level pass visits (those built in one thread), in
   /// this thread. Their depth is bounded (a small top task over small bottom tasks).
   HLBVH_HD void visit_serial_children(std::uint32_t id) const {
@@ -100,7 +126,7 @@ struct LayoutView {
     int sp = 0;
     for (int side = 1; side >= 0; --side) {
       const std::uint32_t c = tree.children[2 * id + side];
-      if (!core::is_leaf_ref(c) && !parallel[c]) stack[sp++] = c;
+      if (!core::is_leaf_ref(c) && parallel[c] != kLevelNode) stack[sp++] = c;
     }
     while (sp > 0) {
       const std::uint32_t x = stack[--sp];
@@ -109,7 +135,7 @@ struct LayoutView {
       if (!visit(x) && !tree.is_top(x)) continue;
       for (int side = 1; side >= 0; --side) {
         const std::uint32_t c = tree.children[2 * x + side];
-        if (!core::is_leaf_ref(c) && !parallel[c]) stack[sp++] = c;
+        if (!core::is_leaf_ref(c) && parallel[c] != kLevelNode) stack[sp++] = c;
       }
     }
   }
@@ -145,11 +171,11 @@ void finalize(B& be, BuildState<B, Key>& s) {
   s.node_dfs = be.template alloc<std::uint32_t>(s.node_capacity);
   s.node_offset = be.template alloc<std::uint32_t>(s.node_capacity);
   const LayoutView lv{tree_view(s), s.node_dfs.data(), s.node_offset.data(), out_nodes,
-                      out_prims, s.sorted.data(), s.orig.data(), s.parallel.data()};
+                      out_prims, s.sorted.data(), s.orig.data(), s.parallel.data(), s.blocks.data()};
 
   // Step: the root is output node 0 and starts at slot 0; if one thread built it, that thread's
   // subtree is visited here.
-  const bool serial_root = !core::is_leaf_ref(root) && be.read(s.parallel.data() + root) == 0;
+  const bool serial_root = !core::is_leaf_ref(root) && be.read(s.parallel.data() + root) != kLevelNode;
   be.for_each(1, [=] HLBVH_LAMBDA(std::uint32_t) {
     lv.assign(root, 0u, 0u);
     if (serial_root && (lv.visit(root) || lv.tree.is_top(root))) lv.visit_serial_children(root);
@@ -157,6 +183,13 @@ void finalize(B& be, BuildState<B, Key>& s) {
   // Step: the top level, then the bottom level, each from its first level down.
   visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets);
   visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets);
+  // Step: every block to its place, in parallel (the blocks' roots are known by their flag).
+  if constexpr (B::kBottomBlock > 0) {
+    const std::uint8_t* parallel = s.parallel.data();
+    be.for_each(s.n - 1, [=] HLBVH_LAMBDA(std::uint32_t id) {
+      if (parallel[id] == kBlockRoot) lv.copy_block(id);
+    }, 1024);
+  }
 }
 
 }  // namespace hlbvh::pipeline

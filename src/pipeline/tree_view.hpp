@@ -9,6 +9,12 @@
 
 namespace hlbvh::pipeline {
 
+/// Flags of an inner node (BuildState::parallel): visited by a level pass, by the thread that
+/// visits its parent, or the root of a depth-first block that finalize copies whole.
+inline constexpr std::uint8_t kSerialNode = 0;
+inline constexpr std::uint8_t kLevelNode = 1;
+inline constexpr std::uint8_t kBlockRoot = 2;
+
 struct ChildInfo {
   core::Aabb box;
   core::Subtree sub;

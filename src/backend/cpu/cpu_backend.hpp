@@ -26,6 +26,9 @@ class Backend {
   /// Clusters per work item when the top level bins large tasks (local bins, then one merge).
   static constexpr std::uint32_t kTopChunk = 256;
   static constexpr const char* kName = "cpu";
+  /// Bottom tasks of at most this many primitives are built depth-first by one thread into
+  /// output-format blocks (pipeline/bottom_block.hpp): a block's primitives stay in cache.
+  static constexpr std::uint32_t kBottomBlock = 4096;
 
   template <class T>
   [[nodiscard]] Buffer<T> alloc(std::size_t n) {
@@ -97,7 +100,8 @@ class Backend {
   /// its place in the queue with one atomic, the CPU form of the seed's per-warp atomic.
   /// The order of the queue depends on timing; nothing downstream depends on that order.
   template <class Task, int K, class F>
-  std::uint32_t push_queue(std::uint32_t n, F f, Task* out) {
+  std::uint32_t push_queue(std::uint32_t n, F f, Task* out, std::uint32_t grain = kQueueChunk) {
+    grain = std::clamp<std::uint32_t>(grain, 1, kQueueChunk);
     std::atomic<std::uint32_t> tail{0};
     auto run = [&](std::uint32_t b, std::uint32_t e) {
       Task local[K * kQueueChunk];
@@ -109,11 +113,11 @@ class Backend {
       const std::uint32_t base = tail.fetch_add(c, std::memory_order_relaxed);
       std::memcpy(static_cast<void*>(out + base), local, c * sizeof(Task));
     };
-    if (n <= kQueueChunk) {
+    if (n <= grain) {
       run(0, n);
     } else {
       tbb::parallel_for(
-          tbb::blocked_range<std::uint32_t>(0, n, kQueueChunk),
+          tbb::blocked_range<std::uint32_t>(0, n, grain),
           [&](const auto& r) { run(r.begin(), r.end()); }, tbb::simple_partitioner());
     }
     return tail.load();

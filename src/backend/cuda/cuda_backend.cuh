@@ -230,6 +230,8 @@ class Backend {
   /// task's bins with integer atomics (the seed's per-cluster binning).
   static constexpr std::uint32_t kTopChunk = 1;
   static constexpr const char* kName = "cuda";
+  /// No depth-first blocks: bottom tasks go breadth-first to kSerialBottomTask primitives.
+  static constexpr std::uint32_t kBottomBlock = 0;
 
   /// Work goes to `stream` (nullptr: the legacy default stream), memory comes from `resource`.
   Backend(cudaStream_t stream, MemoryResource* resource) : stream_(stream) {
@@ -319,7 +321,7 @@ class Backend {
   /// `out` and returns how many tasks were appended: the one value the host reads per level.
   /// The order of the queue depends on timing; nothing downstream depends on that order.
   template <class Task, int K, class F>
-  std::uint32_t push_queue(std::uint32_t n, F f, Task* out) {
+  std::uint32_t push_queue(std::uint32_t n, F f, Task* out, std::uint32_t /*grain: a CPU hint*/ = 0) {
     static_assert(K >= 1, "a task emits at least one slot");
     if (n == 0) return 0;
     std::uint32_t* counter = scratch_.data() + kQueueCounterWord;
