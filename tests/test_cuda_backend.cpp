@@ -454,6 +454,7 @@ class GpuLikeBackend : public cpu::Backend {
  public:
   static constexpr std::uint32_t kTopChunk = 1;
   static constexpr std::uint32_t kBottomBlock = 0;
+  static constexpr std::uint32_t kTopBlockMax = 0;
   explicit GpuLikeBackend(std::uint32_t seed) : rng_(seed) {}
 
   template <class Task, int K, class F>

@@ -19,18 +19,22 @@ namespace {
 
 using State = pipeline::BuildState<cpu::Backend, std::uint32_t>;
 
-/// The CPU backend without depth-first blocks: the bottom level goes breadth-first through the
-/// queues down to small serial tasks, as on the GPU, and leaves its nodes in the build arrays.
+/// The CPU backend without depth-first blocks: both levels go breadth-first through the queues
+/// down to small serial tasks, as on the GPU, and the bottom leaves its nodes in the build arrays.
 class BreadthFirstBackend : public cpu::Backend {
  public:
   static constexpr std::uint32_t kBottomBlock = 0;
+  static constexpr std::uint32_t kTopBlockMax = 0;
 };
 using BreadthFirstState = pipeline::BuildState<BreadthFirstBackend, std::uint32_t>;
 
-/// Blocks of at most 64 primitives: level passes above, blocks below, on small scenes too.
+/// Blocks of at most 64 primitives and top tasks of at most 100 clusters: level passes above,
+/// blocks below, on small scenes too.
 class SmallBlockBackend : public cpu::Backend {
  public:
   static constexpr std::uint32_t kBottomBlock = 64;
+  static constexpr std::uint32_t kTopBlockMax = 100;
+  [[nodiscard]] std::uint32_t top_block_size(std::uint32_t) const { return kTopBlockMax; }
 };
 
 /// Runs the stages up to (not including) the top level.

@@ -14,6 +14,7 @@
 #include "core/sah_bins.hpp"
 #include "pipeline/bounds.hpp"
 #include "pipeline/build_state.hpp"
+#include "pipeline/top_block.hpp"
 #include "pipeline/top_small.hpp"
 
 namespace hlbvh::pipeline {
@@ -102,6 +103,9 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   }
   constexpr std::uint32_t CH = B::kTopChunk;
   const int nb = s.params.sah_bins;
+  // Tasks of at most this many clusters are finished by one thread.
+  std::uint32_t serial_max = kSmallTopTask;
+  if constexpr (B::kTopBlockMax > 0) serial_max = be.top_block_size(C);
 
   auto perm = be.template alloc<std::uint32_t>(C);
   auto tmp = be.template alloc<std::uint32_t>(C);
@@ -128,10 +132,17 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     const TopTask* in = cur;
     const std::uint32_t tasks = count;
 
-    // Step: small tasks, one thread each.
+    // Step: small tasks, one thread each (on the CPU, every task up to serial_max: the level
+    // passes are only for the first few, widest levels).
+    std::uint32_t* tp = tmp.data();
     be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
       const TopTask t = in[i];
-      if (t.end - t.begin <= kSmallTopTask) build_small_top(v, t.slot, t.begin, t.end);
+      if (t.end - t.begin > serial_max) return;
+      if constexpr (B::kTopBlockMax > 0) {
+        TopBlockBuilder(v, tp).build(t.slot, t.begin, t.end, t.cbounds);
+      } else {
+        build_small_top(v, t.slot, t.begin, t.end);
+      }
     }, 1);
 
     // Step: chunks of the large tasks, and each large task's rank among them.
@@ -143,8 +154,8 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     std::uint32_t* isbig = big.data();
     be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
       const std::uint32_t k = in[i].end - in[i].begin;
-      isbig[i] = k > kSmallTopTask ? 1u : 0u;
-      nch[i] = k > kSmallTopTask ? (k + CH - 1) / CH : 0u;
+      isbig[i] = k > serial_max ? 1u : 0u;
+      nch[i] = k > serial_max ? (k + CH - 1) / CH : 0u;
     });
     const std::uint32_t total_chunks = be.exclusive_scan(nch, chunk_begin.data(), tasks);
     if (total_chunks == 0) break;
@@ -215,7 +226,6 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     const std::uint32_t total_left = be.exclusive_scan(lc, left_begin.data(), total_chunks);
     be.write(left_begin.data() + total_chunks, total_left);
     const std::uint32_t* lb = left_begin.data();
-    std::uint32_t* tp = tmp.data();
     // The children's centroid bounds, gathered here as the clusters are placed (exact, and
     // order-independent: min/max of keys).
     auto child_cb = be.template alloc<AtomicBox>(2 * static_cast<std::size_t>(nbig));

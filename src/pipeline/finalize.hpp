@@ -120,8 +120,9 @@ struct LayoutView {
 
   /// Visits the nodes below `id` that no level pass visits (those built in one thread), in
   /// this thread. Their depth is bounded (a small top task over small bottom tasks).
+  /// kStack bounds the pending nodes: twice the largest subtree one thread builds.
+  template <int kStack>
   HLBVH_HD void visit_serial_children(std::uint32_t id) const {
-    constexpr int kStack = 2 * (kSmallTopTask + kSerialBottomTask);
     std::uint32_t stack[kStack];
     int sp = 0;
     for (int side = 1; side >= 0; --side) {
@@ -141,6 +142,13 @@ struct LayoutView {
   }
 };
 
+/// The stack a walk over one thread's subtree needs on backend B (top_block.hpp, top_small.hpp,
+/// bottom_split.hpp: their depth is at most their size).
+template <class B>
+constexpr int serial_walk_stack() {
+  return 2 * static_cast<int>((B::kTopBlockMax > kSmallTopTask ? B::kTopBlockMax : kSmallTopTask) + kSerialBottomTask);
+}
+
 template <class B>
 void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* levels,
                            const std::vector<std::uint32_t>& offsets) {
@@ -149,7 +157,7 @@ void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* lev
     be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
       const std::uint32_t id = level[i];
       if (id == core::kInvalid) return;
-      if (lv.visit(id) || lv.tree.is_top(id)) lv.visit_serial_children(id);
+      if (lv.visit(id) || lv.tree.is_top(id)) lv.template visit_serial_children<serial_walk_stack<B>()>(id);
     }, 16);  // an item may visit a whole subtree built in one thread
   }
 }
@@ -178,7 +186,8 @@ void finalize(B& be, BuildState<B, Key>& s) {
   const bool serial_root = !core::is_leaf_ref(root) && be.read(s.parallel.data() + root) != kLevelNode;
   be.for_each(1, [=] HLBVH_LAMBDA(std::uint32_t) {
     lv.assign(root, 0u, 0u);
-    if (serial_root && (lv.visit(root) || lv.tree.is_top(root))) lv.visit_serial_children(root);
+    if (serial_root && (lv.visit(root) || lv.tree.is_top(root)))
+      lv.template visit_serial_children<serial_walk_stack<B>()>(root);
   });
   // Step: the top level, then the bottom level, each from its first level down.
   visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets);

@@ -11,6 +11,7 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_scan.h>
 #include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
 
 #include "backend/cpu/memory.hpp"
 #include "backend/cpu/radix_sort.hpp"
@@ -29,6 +30,13 @@ class Backend {
   /// Bottom tasks of at most this many primitives are built depth-first by one thread into
   /// output-format blocks (pipeline/bottom_block.hpp): a block's primitives stay in cache.
   static constexpr std::uint32_t kBottomBlock = 4096;
+  /// Top-level tasks of at most top_block_size() clusters are built depth-first by one thread
+  /// (pipeline/top_block.hpp); the level passes are only for the widest levels above them.
+  static constexpr std::uint32_t kTopBlockMax = 4096;
+  [[nodiscard]] std::uint32_t top_block_size(std::uint32_t clusters) const {
+    const auto threads = static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
+    return std::clamp<std::uint32_t>(clusters / (4 * threads), 64, kTopBlockMax);
+  }
 
   template <class T>
   [[nodiscard]] Buffer<T> alloc(std::size_t n) {

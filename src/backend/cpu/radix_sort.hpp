@@ -68,7 +68,7 @@ void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_b
   const std::uint32_t buckets = 1u << digit_bits;
   const std::uint32_t mask = buckets - 1;
 
-  const std::uint32_t block_size = 1u << 16;
+  const std::uint32_t block_size = 1u << 14;  // enough blocks to balance the threads
   const std::uint32_t blocks = std::max<std::uint32_t>(1, std::min<std::uint32_t>(256, (n + block_size - 1) / block_size));
   const std::uint32_t per_block = (n + blocks - 1) / blocks;
 

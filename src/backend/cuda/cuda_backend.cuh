@@ -232,6 +232,8 @@ class Backend {
   static constexpr const char* kName = "cuda";
   /// No depth-first blocks: bottom tasks go breadth-first to kSerialBottomTask primitives.
   static constexpr std::uint32_t kBottomBlock = 0;
+  /// No depth-first top tasks either: the level passes go down to kSmallTopTask clusters.
+  static constexpr std::uint32_t kTopBlockMax = 0;
 
   /// Work goes to `stream` (nullptr: the legacy default stream), memory comes from `resource`.
   Backend(cudaStream_t stream, MemoryResource* resource) : stream_(stream) {

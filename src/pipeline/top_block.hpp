@@ -1,0 +1,82 @@
+// A top-level task built depth-first by one CPU thread: the binned SAH of the level passes
+// (same bins, same boundary, same stable partition, same children's centroid bounds), recursed
+// in one thread instead of one level pass per depth. The bins are exact (min/max and integer
+// counts), so the tree is the one the level passes build, byte for byte. Used by backends whose
+// top_block_size() says which tasks are small enough (the CPU); small tasks still get the full
+// sweep of top_small.hpp.
+#pragma once
+
+#include <cstdint>
+
+#include "core/sah_bins.hpp"
+#include "pipeline/top_small.hpp"
+
+namespace hlbvh::pipeline {
+
+class TopBlockBuilder {
+ public:
+  /// `tmp` has a slot for every position of the permutation (tasks own disjoint ranges).
+  TopBlockBuilder(const TopView& v, std::uint32_t* tmp) : v_(v), tmp_(tmp) {}
+
+  /// Builds the task over permutation positions [begin, end) whose clusters' centroids lie in
+  /// `cbounds` (exact), linking its root into `slot`.
+  void build(std::uint32_t slot, std::uint32_t begin, std::uint32_t end, const core::Aabb& cbounds) {
+    const std::uint32_t k = end - begin;
+    if (k == 1) {
+      v_.link(slot, v_.external[v_.perm[begin]]);
+      return;
+    }
+    if (k <= kSmallTopTask) {
+      build_small_top(v_, slot, begin, end);
+      return;
+    }
+    const int nb = v_.bins;
+    const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
+
+    // Step: bins along the three axes.
+    core::Bin bins[3 * core::kMaxBins];
+    for (int i = 0; i < 3 * nb; ++i) bins[i] = core::empty_bin();
+    for (std::uint32_t p = begin; p < end; ++p) {
+      const std::uint32_t c = v_.perm[p];
+      const core::Vec3 cen = v_.cluster_centroid[c];
+      const core::Aabb& box = v_.cluster_box[c];
+      const std::uint32_t w = v_.cluster_prims[c];
+      for (int a = 0; a < 3; ++a) core::bin_add(bins[a * nb + core::bin_index(frame, cen, a)], box, w);
+    }
+    const core::BinSplit split = core::best_bin_split(bins, nb, v_.tree.scale);
+    core::Aabb node = core::empty_box();
+    for (int i = 0; i < nb; ++i) node = core::merge(node, bins[i].box);
+
+    // Step: stable partition through tmp, gathering each side's centroid bounds.
+    auto goes_left = [&](std::uint32_t p) {
+      if (!split.valid) return p - begin < k / 2;  // no useful boundary: by count, as the level pass
+      return core::bin_index(frame, v_.cluster_centroid[v_.perm[p]], split.axis) <= split.bin;
+    };
+    std::uint32_t nleft = 0;
+    for (std::uint32_t p = begin; p < end; ++p) nleft += goes_left(p) ? 1u : 0u;
+    core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
+    std::uint32_t l = 0, r = 0;
+    for (std::uint32_t p = begin; p < end; ++p) {
+      const std::uint32_t c = v_.perm[p];
+      const bool left = goes_left(p);
+      tmp_[left ? begin + l++ : begin + nleft + r++] = c;
+      cb[left ? 0 : 1] = core::merge(cb[left ? 0 : 1], v_.cluster_centroid[c]);
+    }
+    for (std::uint32_t p = begin; p < end; ++p) v_.perm[p] = tmp_[p];
+
+    // Step: the node, its children, then its subtree from theirs.
+    const std::uint32_t m = begin + nleft;
+    const std::uint32_t id = v_.node_id(m);
+    v_.link(slot, id);
+    v_.tree.node_box[id] = node;
+    build(core::child_slot(id, 0), begin, m, cb[0]);
+    build(core::child_slot(id, 1), m, end, cb[1]);
+    v_.tree.update(id, false);
+  }
+
+ private:
+  const TopView& v_;
+  std::uint32_t* tmp_;
+};
+
+}  // namespace hlbvh::pipeline
