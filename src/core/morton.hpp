@@ -50,10 +50,11 @@ HLBVH_HD inline std::uint32_t quantize(float c, float half_lo, float inv_half, i
   const float t = (c * 0.5f - half_lo) * inv_half;  // in [0, 1] up to rounding
   const float cells = static_cast<float>(1u << bits);
   const float q = t * cells;
-  const std::uint32_t max_cell = (1u << bits) - 1u;
-  if (!(q > 0.0f)) return 0u;
-  if (q >= static_cast<float>(max_cell)) return max_cell;
-  return static_cast<std::uint32_t>(q);
+  const float max_cell = static_cast<float>((1u << bits) - 1u);
+  // Clamped without branches (NaN goes to 0), so that the CPU compiler can vectorise the stage.
+  const float c0 = q > 0.0f ? q : 0.0f;
+  const float c1 = c0 < max_cell ? c0 : max_cell;
+  return static_cast<std::uint32_t>(static_cast<std::int32_t>(c1));
 }
 
 HLBVH_HD inline std::uint32_t morton30(const Vec3& p, const MortonFrame& f) {

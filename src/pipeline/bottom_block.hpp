@@ -31,20 +31,24 @@ class BlockBuilder {
       : tv_(tv), codes_(codes), ids_(ids), boxes_(boxes), block_(block), first_(first) {}
 
   /// Builds [begin, end) at the cursor; returns its box and subtree. The subtree's size is the
-  /// number of block nodes it occupies.
-  Result build(std::uint32_t begin, std::uint32_t end, bool same_point) {
-    const std::uint32_t split =
-        bottom_split(codes_, ids_, boxes_, begin, end, tv_.cost.max_leaf_size, same_point);
-    return build_split(begin, end, split, same_point);
+  /// number of block nodes it occupies. `cb` is the exact bounds of the range's centroids when
+  /// the parent learned them (it split a run of equal codes), else null.
+  Result build(std::uint32_t begin, std::uint32_t end, bool same_point, const core::Aabb* cb) {
+    core::Aabb child_cb[2];
+    bool have_child_cb = false;
+    const std::uint32_t split = bottom_split(codes_, ids_, boxes_, begin, end, tv_.cost.max_leaf_size, same_point,
+                                             cb, child_cb, &have_child_cb);
+    return build_split(begin, end, split, same_point, have_child_cb ? child_cb : nullptr);
   }
 
   /// The same for a range whose split is already known (`same_point` as bottom_split left it).
-  Result build_split(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point) {
+  Result build_split(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point,
+                     const core::Aabb* child_cb) {
     const std::uint32_t at = cursor_++;
     if (split == 0) return leaf(at, begin, end);
-    const Result l = build(begin, split, same_point);
+    const Result l = build(begin, split, same_point, child_cb ? &child_cb[0] : nullptr);
     const std::uint32_t right = cursor_;
-    const Result r = build(split, end, same_point);
+    const Result r = build(split, end, same_point, child_cb ? &child_cb[1] : nullptr);
     const core::Aabb box = core::merge(l.box, r.box);
     bool collapsed = false;
     const core::Subtree sub = core::combine(l.sub, r.sub, core::half_area(box, tv_.scale), tv_.cost, collapsed);
@@ -88,7 +92,7 @@ inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32
   const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
   if (id == core::kInvalid) return;
   BlockBuilder<Key> b(tv, codes, ids, boxes, blocks + 2 * static_cast<std::size_t>(begin), begin);
-  const typename BlockBuilder<Key>::Result r = b.build_split(begin, end, split, sp);
+  const typename BlockBuilder<Key>::Result r = b.build_split(begin, end, split, sp, nullptr);
   tv.node_box[id] = r.box;
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;

@@ -16,17 +16,29 @@ inline constexpr std::uint32_t kSerialBottomTask = 32;
 
 /// The first index of the right child, or 0 when [begin, end) becomes one leaf. `same_point`
 /// says the centroids of the range are known to coincide; it is set when that is found, so the
-/// children of a count split do not look again.
+/// children of a count split do not look again. A caller that recurses may pass `cb`, the exact
+/// centroid bounds of the range when its parent found them, and `child_cb` to receive those of
+/// the children after a split of equal codes (`*have_child_cb` says whether it got them): the
+/// same split, without a pass over the range to find its bounds.
 template <class Key>
 HLBVH_HD inline std::uint32_t bottom_split(const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                            std::uint32_t begin, std::uint32_t end, std::uint32_t max_leaf,
-                                           bool& same_point) {
+                                           bool& same_point, const core::Aabb* cb = nullptr,
+                                           core::Aabb* child_cb = nullptr, bool* have_child_cb = nullptr) {
   const std::uint32_t size = end - begin;
   if (size <= 1) return 0u;
   std::uint32_t split = 0;
   if (!same_point) {
     const core::SplitChoice sc = core::choose_bit_split(codes, begin, end);
-    split = sc.found ? sc.split : core::split_equal_codes(ids, boxes, begin, end);
+    if (sc.found) {
+      split = sc.split;
+    } else if (child_cb) {
+      const core::Aabb bounds = cb ? *cb : core::centroid_bounds(boxes, begin, end);
+      split = core::split_equal_codes_in(ids, boxes, begin, end, bounds, child_cb);
+      *have_child_cb = split != 0;
+    } else {
+      split = core::split_equal_codes(ids, boxes, begin, end);
+    }
     same_point = split == 0;
   }
   if (split == 0 && size > max_leaf) split = begin + size / 2;  // all at one point: by count
