@@ -46,9 +46,12 @@ class BlockBuilder {
                      const core::Aabb* child_cb) {
     const std::uint32_t at = cursor_++;
     if (split == 0) return leaf(at, begin, end);
-    const Result l = build(begin, split, same_point, child_cb ? &child_cb[0] : nullptr);
+    // Single primitives (about half of all ranges) become leaves without a call.
+    const Result l = split - begin == 1 ? leaf(cursor_++, begin, split)
+                                        : build(begin, split, same_point, child_cb ? &child_cb[0] : nullptr);
     const std::uint32_t right = cursor_;
-    const Result r = build(split, end, same_point, child_cb ? &child_cb[1] : nullptr);
+    const Result r = end - split == 1 ? leaf(cursor_++, split, end)
+                                      : build(split, end, same_point, child_cb ? &child_cb[1] : nullptr);
     const core::Aabb box = core::merge(l.box, r.box);
     bool collapsed = false;
     const core::Subtree sub = core::combine(l.sub, r.sub, core::half_area(box, tv_.scale), tv_.cost, collapsed);
