@@ -17,10 +17,11 @@ struct Options {
   /// Bits of the Morton code: 30 (10 per axis) or 63 (21 per axis). 63 helps scenes whose
   /// primitives collide in 30-bit cells (see `BuildStats::morton_collision_rate`).
   int morton_bits = 30;
-  /// Top Morton bits that define a cluster (the seed used 15; with cubic Morton cells 18 keeps
-  /// enough clusters on flat scenes for the SAH top level to matter). 0 puts every primitive in one cluster
+  /// Top Morton bits that define a cluster (the seed used 15; with cubic Morton cells 20 keeps
+  /// the SAH within 1.10x of a full sweep on the shared meshes, 18 did not: docs/PERFORMANCE.md).
+  /// 0 puts every primitive in one cluster
   /// (a pure spatial-median build); `morton_bits` makes every distinct code its own cluster.
-  int cluster_bits = 18;
+  int cluster_bits = 20;
   /// Bins per axis of the binned-SAH top level over the clusters, 2 to 64.
   int sah_bins = 16;
   /// Largest number of primitives in one leaf, 1 to 1024. Leaves are chosen by SAH below it.
