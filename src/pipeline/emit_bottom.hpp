@@ -87,13 +87,9 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
-          if constexpr (kBlock > 0) {
-            if (t.end - t.begin <= kBlock) {
-              build_bottom_block(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
-                                 t.same_point != 0);
-              return out;
-            }
-          }
+          if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
+                                       t.same_point != 0))
+            return out;
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);
             return out;

@@ -137,12 +137,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     std::uint32_t* tp = tmp.data();
     be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
       const TopTask t = in[i];
-      if (t.end - t.begin > serial_max) return;
-      if constexpr (B::kTopBlockMax > 0) {
-        TopBlockBuilder(v, tp).build(t.slot, t.begin, t.end, t.cbounds);
-      } else {
-        build_small_top(v, t.slot, t.begin, t.end);
-      }
+      if (t.end - t.begin <= serial_max) build_serial_top<B::kTopBlockMax>(v, tp, t);
     }, 1);
 
     // Step: chunks of the large tasks, and each large task's rank among them.

@@ -79,4 +79,16 @@ class TopBlockBuilder {
   std::uint32_t* tmp_;
 };
 
+/// A task one thread finishes: depth-first binned SAH where the backend has top blocks
+/// (kTopBlockMax > 0), else the full sweep of a small task. A function rather than
+/// `if constexpr` in the stage's lambda, which nvcc's extended lambdas do not allow.
+template <std::uint32_t kTopBlockMax>
+HLBVH_HD inline void build_serial_top(const TopView& v, std::uint32_t* tmp, const TopTask& t) {
+  if constexpr (kTopBlockMax == 0) {
+    build_small_top(v, t.slot, t.begin, t.end);
+  } else {
+    TopBlockBuilder(v, tmp).build(t.slot, t.begin, t.end, t.cbounds);
+  }
+}
+
 }  // namespace hlbvh::pipeline
