@@ -61,11 +61,4 @@ HLBVH_HD inline std::uint32_t split_equal_codes_in(std::uint32_t* ids, Aabb* box
   return (i == begin || i == end) ? 0u : i;
 }
 
-/// The same, finding the centroid bounds first.
-HLBVH_HD inline std::uint32_t split_equal_codes(std::uint32_t* ids, Aabb* boxes, std::uint32_t begin,
-                                                std::uint32_t end) {
-  Aabb child_cb[2];
-  return split_equal_codes_in(ids, boxes, begin, end, centroid_bounds(boxes, begin, end), child_cb);
-}
-
 }  // namespace hlbvh::core

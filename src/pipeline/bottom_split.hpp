@@ -32,12 +32,11 @@ HLBVH_HD inline std::uint32_t bottom_split(const Key* codes, std::uint32_t* ids,
     const core::SplitChoice sc = core::choose_bit_split(codes, begin, end);
     if (sc.found) {
       split = sc.split;
-    } else if (child_cb) {
-      const core::Aabb bounds = cb ? *cb : core::centroid_bounds(boxes, begin, end);
-      split = core::split_equal_codes_in(ids, boxes, begin, end, bounds, child_cb);
-      *have_child_cb = split != 0;
     } else {
-      split = core::split_equal_codes(ids, boxes, begin, end);
+      core::Aabb unused[2];
+      const core::Aabb bounds = cb ? *cb : core::centroid_bounds(boxes, begin, end);
+      split = core::split_equal_codes_in(ids, boxes, begin, end, bounds, child_cb ? child_cb : unused);
+      if (have_child_cb) *have_child_cb = split != 0;
     }
     same_point = split == 0;
   }

@@ -38,6 +38,14 @@ struct LayoutView {
     return core::is_leaf_ref(ref) ? tree.leaf_count[core::ref_index(ref)] : tree.node_sub[ref].prims;
   }
 
+  /// The primitive order of sorted slots [first, first + count), from output slot `offset`.
+  HLBVH_HD void write_prims(std::uint32_t first, std::uint32_t count, std::uint32_t offset) const {
+    for (std::uint32_t k = 0; k < count; ++k) {
+      const std::uint32_t c = sorted[first + k];
+      prims[offset + k] = orig ? orig[c] : c;
+    }
+  }
+
   /// Gives a child its place. Leaves are written at once, primitives included.
   HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
     if (!core::is_leaf_ref(ref)) {
@@ -47,10 +55,7 @@ struct LayoutView {
     }
     const std::uint32_t first = core::ref_index(ref);
     const std::uint32_t count = tree.leaf_count[first];
-    for (std::uint32_t k = 0; k < count; ++k) {
-      const std::uint32_t c = sorted[first + k];
-      prims[offset + k] = orig ? orig[c] : c;
-    }
+    write_prims(first, count, offset);
     if (dfs != core::kInvalid) out[dfs] = make_node(tree.leaf_box(first, count), offset, kLeafFlag | count);
   }
 
@@ -76,10 +81,7 @@ struct LayoutView {
     const bool collapsed = sub.size == 1;
     if (collapsed && sub.first != core::kNotContiguous) {
       if (visible) out[dfs] = make_node(tree.node_box[id], offset, kLeafFlag | sub.prims);
-      for (std::uint32_t k = 0; k < sub.prims; ++k) {
-        const std::uint32_t c = sorted[sub.first + k];
-        prims[offset + k] = orig ? orig[c] : c;
-      }
+      write_prims(sub.first, sub.prims, offset);
       skip(l);
       skip(r);
       return false;
@@ -100,10 +102,7 @@ struct LayoutView {
     const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
     if (dfs == kSkip) return;
     const core::Subtree sub = tree.node_sub[id];
-    for (std::uint32_t k = 0; k < sub.prims; ++k) {
-      const std::uint32_t c = sorted[sub.first + k];
-      prims[offset + k] = orig ? orig[c] : c;
-    }
+    write_prims(sub.first, sub.prims, offset);
     if (dfs == core::kInvalid) return;  // inside a collapsed top-level subtree: primitives only
     const Node* src = blocks + 2 * static_cast<std::size_t>(sub.first);
     for (std::uint32_t j = 0; j < sub.size; ++j) {
@@ -119,8 +118,7 @@ struct LayoutView {
   }
 
   /// Visits the nodes below `id` that no level pass visits (those built in one thread), in
-  /// this thread. Their depth is bounded (a small top task over small bottom tasks).
-  /// kStack bounds the pending nodes: twice the largest subtree one thread builds.
+  /// this thread. kStack bounds the pending nodes: twice the largest subtree one thread builds.
   template <int kStack>
   HLBVH_HD void visit_serial_children(std::uint32_t id) const {
     std::uint32_t stack[kStack];
