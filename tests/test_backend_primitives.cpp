@@ -49,6 +49,35 @@ TEST(BackendSort, SixtyThreeBitKeysMatchStableSort) {
   for (std::uint32_t n : {2u, 1000u, 200003u}) check_sort<std::uint64_t>(n, 63, n + 7);
 }
 
+// Wide keys sort in two phases (high 32 bits in use, then runs of equal high bits by the low
+// bits); runs of every length class: single, insertion-sorted, in-cache radix, parallel.
+TEST(BackendSort, WideKeysWithLongRunsOfEqualHighBitsMatchStableSort) {
+  for (std::uint64_t cells : {1ull, 7ull, 60ull, 3000ull, 20000ull, 150000ull}) {
+    std::mt19937_64 rng(cells);
+    const std::uint32_t n = 200003;
+    std::vector<std::uint64_t> keys(n);
+    for (auto& k : keys) {
+      const std::uint64_t low = rng() & ((1ull << 31) - 1);
+      k = ((rng() % cells) << 31) | (rng() % 4 == 0 ? low & 0xff00u : low);
+    }
+    for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
+    keys[n / 2] |= 1ull << 63;  // above the bits in use: carried, not sorted on
+    std::vector<std::uint32_t> vals(n);
+    std::iota(vals.begin(), vals.end(), 0u);
+    const std::uint64_t used = (1ull << 63) - 1;
+    std::vector<std::uint32_t> expected = vals;
+    std::stable_sort(expected.begin(), expected.end(),
+                     [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
+    cpu::Backend be;
+    std::vector<std::uint64_t> sorted_keys = keys;
+    be.sort_pairs(sorted_keys.data(), vals.data(), n, 63);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      ASSERT_EQ(vals[i], expected[i]) << "cells=" << cells << " at " << i;
+      ASSERT_EQ(sorted_keys[i], keys[expected[i]]);
+    }
+  }
+}
+
 TEST(BackendSort, SkipsConstantDigitsAndStillSorts) {
   // Only the low 5 bits vary: every higher pass is skipped; and the reverse case.
   check_sort<std::uint32_t>(100000, 5, 3);

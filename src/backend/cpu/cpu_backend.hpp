@@ -15,6 +15,7 @@
 
 #include "backend/cpu/memory.hpp"
 #include "backend/cpu/radix_sort.hpp"
+#include "backend/cpu/radix_sort_wide.hpp"
 #include "core/emit.hpp"
 
 namespace hlbvh::cpu {
@@ -100,6 +101,9 @@ class Backend {
   /// Sorts (keys, vals) by the low `end_bit` bits of the keys, stably.
   template <class Key>
   void sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit) {
+    if constexpr (sizeof(Key) == 8) {
+      if (end_bit > 32) return radix_sort_pairs_wide(keys, vals, n, end_bit, &memory_);
+    }
     radix_sort_pairs(keys, vals, n, end_bit, &memory_);
   }
 

@@ -59,14 +59,16 @@ struct PackedArray {
 
 }  // namespace detail
 
+/// Sorts by key bits [begin_bit, end_bit); the order of keys equal in those bits is kept.
 template <class Key>
-void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit, MemoryCounter* mem) {
+void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit, MemoryCounter* mem,
+                      int begin_bit = 0) {
   using Item = detail::PackedItem<Key>;
-  if (n < 2 || end_bit <= 0) return;
-  const int passes = (end_bit + 10) / 11;
-  const int digit_bits = (end_bit + passes - 1) / passes;
+  const int bits = end_bit - begin_bit;
+  if (n < 2 || bits <= 0) return;
+  const int passes = (bits + 10) / 11;
+  const int digit_bits = (bits + passes - 1) / passes;
   const std::uint32_t buckets = 1u << digit_bits;
-  const std::uint32_t mask = buckets - 1;
 
   const std::uint32_t block_size = 1u << 14;  // enough blocks to balance the threads
   const std::uint32_t blocks = std::max<std::uint32_t>(1, std::min<std::uint32_t>(256, (n + block_size - 1) / block_size));
@@ -79,6 +81,7 @@ void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_b
   const detail::PackedArray<Key> a{buf_a.data()}, b{buf_b.data()};
   enum class Where { split, a, b } where = Where::split;
 
+  std::uint32_t mask = buckets - 1;  // narrowed for a last digit that would reach past end_bit
   auto run_pass = [&](const auto& src, const auto& dst, int shift) -> bool {
     tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
       std::uint32_t* h = hist.data() + static_cast<std::size_t>(blk) * buckets;
@@ -115,7 +118,8 @@ void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_b
   };
 
   for (int p = 0; p < passes; ++p) {
-    const int shift = p * digit_bits;
+    const int shift = begin_bit + p * digit_bits;
+    if (end_bit - shift < digit_bits) mask = (1u << (end_bit - shift)) - 1;
     const bool last = p == passes - 1;
     switch (where) {
       case Where::split:
