@@ -59,15 +59,13 @@ struct PackedArray {
 
 }  // namespace detail
 
-/// Sorts by key bits [begin_bit, end_bit); the order of keys equal in those bits is kept.
+/// Sorts by the key bits below end_bit; the order of keys equal in those bits is kept.
 template <class Key>
-void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit, MemoryCounter* mem,
-                      int begin_bit = 0) {
+void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit, MemoryCounter* mem) {
   using Item = detail::PackedItem<Key>;
-  const int bits = end_bit - begin_bit;
-  if (n < 2 || bits <= 0) return;
-  const int passes = (bits + 10) / 11;
-  const int digit_bits = (bits + passes - 1) / passes;
+  if (n < 2 || end_bit <= 0) return;
+  const int passes = (end_bit + 10) / 11;
+  const int digit_bits = (end_bit + passes - 1) / passes;
   const std::uint32_t buckets = 1u << digit_bits;
 
   const std::uint32_t block_size = 1u << 14;  // enough blocks to balance the threads
@@ -118,7 +116,7 @@ void radix_sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_b
   };
 
   for (int p = 0; p < passes; ++p) {
-    const int shift = begin_bit + p * digit_bits;
+    const int shift = p * digit_bits;
     if (end_bit - shift < digit_bits) mask = (1u << (end_bit - shift)) - 1;
     const bool last = p == passes - 1;
     switch (where) {
