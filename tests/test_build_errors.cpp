@@ -98,7 +98,11 @@ TEST(BuildErrors, OptionsThatCannotBeHonouredAreErrors) {
     EXPECT_THROW((void)build(s.view(), o), InvalidOption);
   };
   bad([](Options& o) { o.morton_bits = 32; });
-  bad([](Options& o) { o.cluster_bits = 31; });
+  bad([](Options& o) { o.cluster_bits = 64; });
+  bad([](Options& o) {
+    o.morton_bits = 30;
+    o.cluster_bits = 31;
+  });
   bad([](Options& o) { o.cluster_bits = -1; });
   bad([](Options& o) { o.sah_bins = 1; });
   bad([](Options& o) { o.sah_bins = 65; });

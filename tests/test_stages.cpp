@@ -50,8 +50,10 @@ void run_bottom(B& be, const test::Scene& scene, const Options& o, S& s) {
   pipeline::bottom_bounds(be, s);
 }
 
+/// The stage tests inspect 30-bit keys (State).
 Options with_clusters(int bits) {
   Options o;
+  o.morton_bits = 30;
   o.cluster_bits = bits;
   return o;
 }
@@ -221,7 +223,7 @@ TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
   std::vector<Options> options(4);
   options[1].cluster_bits = 3;   // few, large clusters: level passes first, then blocks
   options[2].max_leaf_size = 1;  // no collapse
-  options[3].morton_bits = 63;
+  options[3].morton_bits = 30;
   options[3].cluster_bits = 9;
   for (const test::Scene& scene : scenes) {
     for (std::size_t k = 0; k < options.size(); ++k) {

@@ -14,9 +14,12 @@ enum class Backend {
 
 /// Options of the HLBVH build. `check_options` rejects every value that cannot be honoured.
 struct Options {
-  /// Bits of the Morton code: 30 (10 per axis) or 63 (21 per axis). 63 helps scenes whose
-  /// primitives collide in 30-bit cells (see `BuildStats::morton_collision_rate`).
-  int morton_bits = 30;
+  /// Bits of the Morton code: 63 (21 per axis) or 30 (10 per axis). 30-bit cells are too
+  /// coarse for scenes whose detail is far finer than their extent (84% of the cocoa temple's
+  /// primitives share a 30-bit code, see `BuildStats::morton_collision_rate`), and those runs
+  /// cost a partition pass per level; 63 bits cost little more to sort on the CPU (a 32-bit
+  /// radix sort, then short runs in cache) and give the same quality (docs/PERFORMANCE.md).
+  int morton_bits = 63;
   /// Top Morton bits that define a cluster (the seed used 15; with cubic Morton cells 20 keeps
   /// the SAH within 1.10x of a full sweep on the shared meshes, 18 did not: docs/PERFORMANCE.md).
   /// 0 puts every primitive in one cluster

@@ -151,7 +151,7 @@ Args:
     preset: 'fast', 'balanced' (the defaults) or 'quality'; the options below override it.
     builder: 'hlbvh', or 'sweep' (a serial full-sweep SAH builder, the quality yardstick; host
         only).
-    **options: morton_bits (30 or 63), cluster_bits (0..morton_bits, default 20), sah_bins
+    **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20), sah_bins
         (2..64, 16), max_leaf_size (1..1024, 8), traversal_cost (1.0), intersection_cost (1.0),
         threads (0 = all cores). An unknown name is a TypeError.
 
