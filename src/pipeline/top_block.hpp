@@ -33,36 +33,47 @@ class TopBlockBuilder {
     const int nb = v_.bins;
     const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
 
-    // Step: bins along the three axes.
-    core::Bin bins[3 * core::kMaxBins];
-    for (int i = 0; i < 3 * nb; ++i) bins[i] = core::empty_bin();
-    for (std::uint32_t p = begin; p < end; ++p) {
+    // Step: bins along the three axes. Neighbours in the permutation are neighbours in space and
+    // tend to fall into the same bins, so two bin sets take turns (breaking the chain of updates
+    // through memory) and are merged after; min/max and counts make the merge exact.
+    core::Bin bins[3 * core::kMaxBins], odd[3 * core::kMaxBins];
+    for (int i = 0; i < 3 * nb; ++i) bins[i] = odd[i] = core::empty_bin();
+    auto bin_one = [&](core::Bin* set, std::uint32_t p) {
       const std::uint32_t c = v_.perm[p];
       const core::Vec3 cen = v_.cluster_centroid[c];
       const core::Aabb& box = v_.cluster_box[c];
       const std::uint32_t w = v_.cluster_prims[c];
-      for (int a = 0; a < 3; ++a) core::bin_add(bins[a * nb + core::bin_index(frame, cen, a)], box, w);
+      for (int a = 0; a < 3; ++a) core::bin_add(set[a * nb + core::bin_index(frame, cen, a)], box, w);
+    };
+    std::uint32_t p = begin;
+    for (; p + 1 < end; p += 2) {
+      bin_one(bins, p);
+      bin_one(odd, p + 1);
     }
+    if (p < end) bin_one(bins, p);
+    for (int i = 0; i < 3 * nb; ++i) core::bin_add(bins[i], odd[i].box, odd[i].count);
     const core::BinSplit split = core::best_bin_split(bins, nb, v_.tree.scale);
     core::Aabb node = core::empty_box();
     for (int i = 0; i < nb; ++i) node = core::merge(node, bins[i].box);
 
-    // Step: stable partition through tmp, gathering each side's centroid bounds.
-    auto goes_left = [&](std::uint32_t p) {
-      if (!split.valid) return p - begin < k / 2;  // no useful boundary: by count, as the level pass
-      return core::bin_index(frame, v_.cluster_centroid[v_.perm[p]], split.axis) <= split.bin;
-    };
-    std::uint32_t nleft = 0;
-    for (std::uint32_t p = begin; p < end; ++p) nleft += goes_left(p) ? 1u : 0u;
+    // Step: stable partition in one pass: lefts move down in place (never past their reader),
+    // rights wait in tmp; each side's centroid bounds on the way.
+    const bool by_count = !split.valid;  // no useful boundary: by count, as the level pass
     core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t p = begin; p < end; ++p) {
       const std::uint32_t c = v_.perm[p];
-      const bool left = goes_left(p);
-      tmp_[left ? begin + l++ : begin + nleft + r++] = c;
-      cb[left ? 0 : 1] = core::merge(cb[left ? 0 : 1], v_.cluster_centroid[c]);
+      const core::Vec3 cen = v_.cluster_centroid[c];
+      const bool left = by_count ? p - begin < k / 2 : core::bin_index(frame, cen, split.axis) <= split.bin;
+      if (left) {
+        v_.perm[begin + l++] = c;
+      } else {
+        tmp_[begin + r++] = c;
+      }
+      cb[left ? 0 : 1] = core::merge(cb[left ? 0 : 1], cen);
     }
-    for (std::uint32_t p = begin; p < end; ++p) v_.perm[p] = tmp_[p];
+    const std::uint32_t nleft = l;
+    for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + nleft + j] = tmp_[begin + j];
 
     // Step: the node, its children, then its subtree from theirs.
     const std::uint32_t m = begin + nleft;

@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "core/refs.hpp"
+#include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -39,18 +40,21 @@ struct TopView {
 
 /// The whole subtree of a small task in one thread, with a full-sweep SAH (every split position
 /// along each axis of the centroid-sorted clusters): better than bins at this size, and cheap,
-/// since each axis is sorted once and partitions keep the order.
+/// since each axis is sorted once and partitions keep the order. `Sweep` does the box arithmetic
+/// (core/sweep_box.hpp: SSE on the host, plain floats on a device; the same tree either way).
+template <class Sweep = core::DefaultSweep>
 HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::uint32_t begin,
                                      std::uint32_t end) {
+  using Box = typename Sweep::Box;
   constexpr std::uint32_t K = kSmallTopTask;
   const std::uint32_t k = end - begin;
   std::uint32_t cid[K], weight[K];
-  core::Aabb box[K];
+  Box box[K];
   core::Vec3 cen[K];
   std::uint8_t ord[3][K], tmp[K], left[K];
   for (std::uint32_t j = 0; j < k; ++j) {
     cid[j] = v.perm[begin + j];
-    box[j] = v.cluster_box[cid[j]];
+    box[j] = Sweep::load(v.cluster_box[cid[j]]);
     cen[j] = v.cluster_centroid[cid[j]];
     weight[j] = v.cluster_prims[cid[j]];
   }
@@ -86,22 +90,22 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
     int best_axis = 0;
     std::uint32_t best_pos = 0;
     float best_cost = 0.0f;
-    core::Aabb node = core::empty_box();
+    Box node = Sweep::empty();
     for (int a = 0; a < 3; ++a) {
-      core::Aabb acc = core::empty_box();
+      Box acc = Sweep::empty();
       std::uint32_t w = 0;
       for (std::uint32_t i = f.end - 1; i > f.begin; --i) {
-        acc = core::merge(acc, box[ord[a][i]]);
+        acc = Sweep::merge(acc, box[ord[a][i]]);
         w += weight[ord[a][i]];
-        right_area[i] = core::half_area(acc, v.tree.scale);
+        right_area[i] = Sweep::area(acc, v.tree.scale);
         right_weight[i] = w;
       }
-      acc = core::empty_box();
+      acc = Sweep::empty();
       w = 0;
       for (std::uint32_t i = f.begin; i + 1 < f.end; ++i) {
-        acc = core::merge(acc, box[ord[a][i]]);
+        acc = Sweep::merge(acc, box[ord[a][i]]);
         w += weight[ord[a][i]];
-        const float cost = static_cast<float>(w) * core::half_area(acc, v.tree.scale) +
+        const float cost = static_cast<float>(w) * Sweep::area(acc, v.tree.scale) +
                            static_cast<float>(right_weight[i + 1]) * right_area[i + 1];
         if (best_pos == 0 || cost < best_cost) {
           best_cost = cost;
@@ -109,7 +113,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
           best_pos = i + 1;
         }
       }
-      if (a == 0) node = core::merge(acc, box[ord[0][f.end - 1]]);
+      if (a == 0) node = Sweep::merge(acc, box[ord[0][f.end - 1]]);
     }
     // Step: the other two orders follow the chosen side of each cluster, stably.
     for (std::uint32_t i = f.begin; i < f.end; ++i) left[ord[best_axis][i]] = i < best_pos ? 1 : 0;
@@ -124,7 +128,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
     }
     const std::uint32_t id = v.node_id(begin + best_pos);
     v.link(f.slot, id);
-    v.tree.node_box[id] = node;
+    v.tree.node_box[id] = Sweep::aabb(node);
     created[nc++] = id;
     stack[sp++] = {core::child_slot(id, 1), best_pos, f.end};
     stack[sp++] = {core::child_slot(id, 0), f.begin, best_pos};

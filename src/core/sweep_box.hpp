@@ -1,0 +1,62 @@
+// Box arithmetic for the full SAH sweeps of small top-level tasks, in two forms with the same
+// results bit for bit: plain floats (any device), and SSE on the host, where a merge is two
+// instructions instead of six and the half area five lane-wise operations instead of eleven.
+// Both do the same IEEE operations in the same order (min/max, then hi/2 - lo/2, the scale, and
+// (xy + yz) + zx), so the chosen splits do not depend on which one ran.
+#pragma once
+
+#include <cfloat>
+
+#include "core/aabb.hpp"
+
+#if defined(__SSE__) && !defined(__CUDA_ARCH__)
+#include <xmmintrin.h>
+#define HLBVH_SIMD_SWEEP 1
+#endif
+
+namespace hlbvh::core {
+
+/// The portable form: core::Aabb as it is.
+struct ScalarSweep {
+  using Box = Aabb;
+  HLBVH_HD static Box load(const Aabb& b) { return b; }
+  HLBVH_HD static Box empty() { return empty_box(); }
+  HLBVH_HD static Box merge(const Box& a, const Box& b) { return core::merge(a, b); }
+  /// Half area of a box that is not empty (the sweeps merge at least one box first).
+  HLBVH_HD static float area(const Box& a, AreaScale s) { return half_area(a, s); }
+  HLBVH_HD static Aabb aabb(const Box& a) { return a; }
+};
+
+#if HLBVH_SIMD_SWEEP
+/// The host form: lo and hi in the first three lanes of an SSE register each (lane 3 is 0).
+struct SimdSweep {
+  struct Box {
+    __m128 lo, hi;
+  };
+  static Box load(const Aabb& b) {
+    return {_mm_setr_ps(b.lo.x, b.lo.y, b.lo.z, 0.0f), _mm_setr_ps(b.hi.x, b.hi.y, b.hi.z, 0.0f)};
+  }
+  static Box empty() { return {_mm_set1_ps(FLT_MAX), _mm_set1_ps(-FLT_MAX)}; }
+  // minps/maxps return the second operand on ties, as min_f/max_f do; inputs are never NaN.
+  static Box merge(const Box& a, const Box& b) { return {_mm_min_ps(b.lo, a.lo), _mm_max_ps(b.hi, a.hi)}; }
+  static float area(const Box& a, AreaScale s) {
+    const __m128 half = _mm_set1_ps(0.5f);
+    __m128 h = _mm_sub_ps(_mm_mul_ps(a.hi, half), _mm_mul_ps(a.lo, half));
+    h = _mm_mul_ps(h, _mm_set1_ps(s.inv_scale));
+    const __m128 p = _mm_mul_ps(h, _mm_shuffle_ps(h, h, _MM_SHUFFLE(3, 0, 2, 1)));  // xy, yz, zx
+    const __m128 xy_yz = _mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1)));
+    return _mm_cvtss_f32(_mm_add_ss(xy_yz, _mm_shuffle_ps(p, p, _MM_SHUFFLE(2, 2, 2, 2))));
+  }
+  static Aabb aabb(const Box& a) {
+    alignas(16) float lo[4], hi[4];
+    _mm_store_ps(lo, a.lo);
+    _mm_store_ps(hi, a.hi);
+    return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
+  }
+};
+using DefaultSweep = SimdSweep;
+#else
+using DefaultSweep = ScalarSweep;
+#endif
+
+}  // namespace hlbvh::core

@@ -1,0 +1,135 @@
+// The full SAH sweep of small top-level tasks: its SSE box arithmetic (the host's) against the
+// plain-float one (a device's) on random cluster sets, byte for byte.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "core/refs.hpp"
+#include "core/sweep_box.hpp"
+#include "pipeline/top_small.hpp"
+
+namespace hlbvh {
+namespace {
+
+/// k clusters; cluster c is one leaf over weight[c] equal boxes, so TreeView::update can read it.
+struct ClusterSet {
+  std::vector<core::Aabb> box, sorted_boxes;
+  std::vector<core::Vec3> centroid;
+  std::vector<std::uint32_t> prims, leaf_count, external;
+  std::vector<std::uint32_t> order;  // the task's permutation of the clusters on entry
+};
+
+ClusterSet random_clusters(std::uint32_t k, std::mt19937& rng) {
+  ClusterSet s;
+  std::uniform_real_distribution<float> coord(-50.0f, 50.0f), size(0.0f, 8.0f);
+  std::uniform_int_distribution<int> kind(0, 5);
+  for (std::uint32_t c = 0; c < k; ++c) {
+    core::Aabb b;
+    const int what = kind(rng);
+    if (what == 0 && c > 0) {
+      b = s.box[rng() % c];  // a duplicate: equal costs, ties decide
+    } else {
+      const core::Vec3 lo{coord(rng), coord(rng), coord(rng)};
+      const float flat = what == 1 ? 0.0f : size(rng);  // flat boxes too
+      b = {lo, {lo.x + size(rng), lo.y + flat, lo.z + size(rng)}};
+    }
+    s.box.push_back(b);
+    s.centroid.push_back(core::centroid(b));
+    const std::uint32_t w = 1 + rng() % 5;
+    s.prims.push_back(w);
+    s.external.push_back(core::leaf_ref(static_cast<std::uint32_t>(s.sorted_boxes.size())));
+    s.leaf_count.resize(s.sorted_boxes.size() + w, 0u);
+    s.leaf_count[s.sorted_boxes.size()] = w;
+    s.sorted_boxes.insert(s.sorted_boxes.end(), w, b);
+  }
+  s.external.push_back(0u);  // the tree root's slot
+  for (std::uint32_t c = 0; c < k; ++c) s.order.push_back(c);
+  std::shuffle(s.order.begin(), s.order.end(), rng);
+  return s;
+}
+
+struct Result {
+  std::vector<std::uint32_t> perm, children, external;
+  std::vector<core::Aabb> node_box;
+  std::vector<core::Subtree> node_sub;
+};
+
+template <class Sweep>
+Result run(const ClusterSet& s) {
+  const auto k = static_cast<std::uint32_t>(s.box.size());
+  Result r;
+  r.perm = s.order;
+  r.children.assign(2 * k, 0u);
+  r.external = s.external;
+  r.node_box.assign(k, core::empty_box());
+  r.node_sub.assign(k, core::Subtree{0.0f, 0u, 0u, 0u});
+  std::vector<std::uint32_t> leaf_count = s.leaf_count;
+  const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
+                                s.sorted_boxes.data(), /*top_base=*/0u, core::CostModel{1.0f, 1.0f, 8u},
+                                core::AreaScale{1.0f / 64.0f}};
+  const pipeline::TopView v{tree, r.perm.data(), s.box.data(), s.centroid.data(), s.prims.data(),
+                            r.external.data(), 16};
+  pipeline::build_small_top<Sweep>(v, core::external_slot(k), 0u, k);
+  return r;
+}
+
+template <class T>
+bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
+#if !HLBVH_SIMD_SWEEP
+  GTEST_SKIP() << "this host compiler has no SSE: both sweeps are the plain one";
+#else
+  std::mt19937 rng(17);
+  for (int trial = 0; trial < 400; ++trial) {
+    const std::uint32_t k = 2 + rng() % (pipeline::kSmallTopTask - 1);
+    const ClusterSet s = random_clusters(k, rng);
+    const Result want = run<core::ScalarSweep>(s);
+    const Result got = run<core::SimdSweep>(s);
+    ASSERT_TRUE(same_bytes(want.perm, got.perm)) << "trial " << trial << " k " << k;
+    ASSERT_TRUE(same_bytes(want.children, got.children)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.external, got.external)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.node_box, got.node_box)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.node_sub, got.node_sub)) << "trial " << trial;
+    // The root covers every cluster: the sweep did build a tree.
+    const std::uint32_t root = want.external[k];
+    ASSERT_FALSE(core::is_leaf_ref(root));
+    EXPECT_EQ(want.node_sub[root].prims, [&] {
+      std::uint32_t t = 0;
+      for (std::uint32_t w : s.prims) t += w;
+      return t;
+    }());
+  }
+#endif
+}
+
+TEST(TopSmall, SimdHalfAreaEqualsTheScalarOneBitForBit) {
+#if !HLBVH_SIMD_SWEEP
+  GTEST_SKIP() << "this host compiler has no SSE";
+#else
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> coord(-1e6f, 1e6f);
+  for (int i = 0; i < 20000; ++i) {
+    core::Aabb a{{coord(rng), coord(rng), coord(rng)}, {}}, b{{coord(rng), coord(rng), coord(rng)}, {}};
+    a.hi = {a.lo.x + std::abs(coord(rng)), a.lo.y + std::abs(coord(rng)), a.lo.z};
+    b.hi = {b.lo.x, b.lo.y + std::abs(coord(rng)), b.lo.z + std::abs(coord(rng))};
+    const core::AreaScale s{1.0f / 3e6f};
+    const core::Aabb m = core::ScalarSweep::merge(a, b);
+    const auto ms = core::SimdSweep::merge(core::SimdSweep::load(a), core::SimdSweep::load(b));
+    const core::Aabb back = core::SimdSweep::aabb(ms);
+    ASSERT_EQ(std::memcmp(&m, &back, sizeof m), 0);
+    const float x = core::ScalarSweep::area(m, s), y = core::SimdSweep::area(ms, s);
+    ASSERT_EQ(std::memcmp(&x, &y, sizeof x), 0) << x << " vs " << y;
+  }
+#endif
+}
+
+}  // namespace
+}  // namespace hlbvh
