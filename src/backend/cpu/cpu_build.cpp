@@ -25,11 +25,6 @@ Bvh build_on_cpu(const Src& src, const Options& options) {
   Bvh bvh;
   // Finalize writes straight into the result: no second copy of the output.
   state.output_memory = [&bvh](std::uint32_t nodes, std::uint32_t prims) {
-    // Capacity first, so the huge-page hint lands before the zero-filling resize touches it.
-    bvh.nodes.reserve(nodes);
-    bvh.prim_order.reserve(prims);
-    cpu::advise_huge_pages(bvh.nodes.data(), std::size_t{nodes} * sizeof(Node));
-    cpu::advise_huge_pages(bvh.prim_order.data(), std::size_t{prims} * sizeof(std::uint32_t));
     bvh.nodes.resize(nodes);
     bvh.prim_order.resize(prims);
     return std::pair<Node*, std::uint32_t*>{bvh.nodes.data(), bvh.prim_order.data()};

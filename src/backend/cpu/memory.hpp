@@ -5,35 +5,15 @@
 #pragma once
 
 #include <cstddef>
-#include <cstdint>
 #include <cstdlib>
 #include <tbb/scalable_allocator.h>
 #include <new>
 #include <string>
 #include <utility>
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
 
 #include "hlbvh/errors.hpp"
 
 namespace hlbvh::cpu {
-
-/// Asks the kernel to back the 2 MiB-aligned interior of [p, p + bytes) with transparent huge
-/// pages, before it is first touched: a fresh 50 MB array otherwise costs ~12K page faults,
-/// which took most of finalize's time on a 2M-triangle build in a VM. A hint only (no effect
-/// where THP is off or on other systems).
-inline void advise_huge_pages(void* p, std::size_t bytes) {
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
-  const auto begin = (reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
-  const auto end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(kHuge - 1);
-  if (end > begin) (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-#else
-  (void)p;
-  (void)bytes;
-#endif
-}
 
 /// Bytes held now and at most, over one build.
 struct MemoryCounter {
@@ -56,7 +36,6 @@ class Buffer {
     if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw OutOfMemory("allocation size overflows");
     p_ = static_cast<T*>(scalable_aligned_malloc(n * sizeof(T), kAlignment));
     if (!p_) throw OutOfMemory("out of host memory allocating " + std::to_string(n * sizeof(T)) + " bytes");
-    advise_huge_pages(p_, n * sizeof(T));
     counter_->add(n * sizeof(T));
   }
   Buffer(const Buffer&) = delete;
