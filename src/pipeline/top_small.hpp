@@ -4,6 +4,7 @@
 
 #include <cstdint>
 
+#include "core/bits.hpp"
 #include "core/refs.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
@@ -58,17 +59,20 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
     cen[j] = v.cluster_centroid[cid[j]];
     weight[j] = v.cluster_prims[cid[j]];
   }
-  // Step: sort the clusters along each axis (insertion sort; ties keep the permutation order).
+  // Step: sort the clusters along each axis; ties keep the permutation order. An item is the
+  // centroid coordinate as an order-preserving integer (-0 made +0, so that it ties with +0 as
+  // in a float comparison) above the position j: unique integers, compared without indirection.
+  // Insertion sort: the permutation is close to Morton order, so few items move far.
   for (int a = 0; a < 3; ++a) {
+    std::uint64_t item[K];
     for (std::uint32_t j = 0; j < k; ++j) {
+      const std::uint64_t key = core::float_to_key(core::canonical_zero(core::get(cen[j], a)));
+      const std::uint64_t x = key << 32 | j;
       std::uint32_t i = j;
-      const float c = core::get(cen[j], a);
-      while (i > 0 && core::get(cen[ord[a][i - 1]], a) > c) {
-        ord[a][i] = ord[a][i - 1];
-        --i;
-      }
-      ord[a][i] = static_cast<std::uint8_t>(j);
+      for (; i > 0 && item[i - 1] > x; --i) item[i] = item[i - 1];
+      item[i] = x;
     }
+    for (std::uint32_t j = 0; j < k; ++j) ord[a][j] = static_cast<std::uint8_t>(item[j]);
   }
 
   struct Frame {
