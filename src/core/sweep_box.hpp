@@ -28,13 +28,17 @@ struct ScalarSweep {
 };
 
 #if HLBVH_SIMD_SWEEP
-/// The host form: lo and hi in the first three lanes of an SSE register each (lane 3 is 0).
+/// The host form: lo and hi in the first three lanes of an SSE register each (lane 3 holds
+/// another finite coordinate of the box and is never read).
 struct SimdSweep {
   struct Box {
     __m128 lo, hi;
   };
   static Box load(const Aabb& b) {
-    return {_mm_setr_ps(b.lo.x, b.lo.y, b.lo.z, 0.0f), _mm_setr_ps(b.hi.x, b.hi.y, b.hi.z, 0.0f)};
+    static_assert(sizeof(Aabb) == 24, "lo.x .. hi.z are six consecutive floats");
+    const float* f = &b.lo.x;  // two overlapping 16-byte loads inside the box: lo.xyz hi.x, lo.z hi.xyz
+    const __m128 hi = _mm_loadu_ps(f + 2);
+    return {_mm_loadu_ps(f), _mm_shuffle_ps(hi, hi, _MM_SHUFFLE(0, 3, 2, 1))};
   }
   static Box empty() { return {_mm_set1_ps(FLT_MAX), _mm_set1_ps(-FLT_MAX)}; }
   // minps/maxps return the second operand on ties, as min_f/max_f do; inputs are never NaN.

@@ -9,6 +9,7 @@
 #include <cstdint>
 
 #include "core/sah_bins.hpp"
+#include "core/sweep_box.hpp"
 #include "pipeline/top_small.hpp"
 
 namespace hlbvh::pipeline {
@@ -33,25 +34,38 @@ class TopBlockBuilder {
     const int nb = v_.bins;
     const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
 
-    // Step: bins along the three axes. Neighbours in the permutation are neighbours in space and
-    // tend to fall into the same bins, so two bin sets take turns (breaking the chain of updates
-    // through memory) and are merged after; min/max and counts make the merge exact.
-    core::Bin bins[3 * core::kMaxBins], odd[3 * core::kMaxBins];
-    for (int i = 0; i < 3 * nb; ++i) bins[i] = odd[i] = core::empty_bin();
-    auto bin_one = [&](core::Bin* set, std::uint32_t p) {
+    // Step: bins along the three axes, their boxes in the sweep's box form (SSE on the host:
+    // one min and one max per bin update; the same values as core::bin_add). Neighbours in the
+    // permutation are neighbours in space and tend to fall into the same bins, so two bin sets
+    // take turns (breaking the chain of updates through memory) and are merged after; min/max
+    // and counts make the merge exact.
+    using Sweep = core::DefaultSweep;
+    struct SweepBin {
+      Sweep::Box box;
+      std::uint32_t count;
+    };
+    SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
+    for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin{Sweep::empty(), 0u};
+    auto bin_one = [&](SweepBin* set, std::uint32_t p) {
       const std::uint32_t c = v_.perm[p];
       const core::Vec3 cen = v_.cluster_centroid[c];
-      const core::Aabb& box = v_.cluster_box[c];
+      const Sweep::Box box = Sweep::load(v_.cluster_box[c]);
       const std::uint32_t w = v_.cluster_prims[c];
-      for (int a = 0; a < 3; ++a) core::bin_add(set[a * nb + core::bin_index(frame, cen, a)], box, w);
+      for (int a = 0; a < 3; ++a) {
+        SweepBin& b = set[a * nb + core::bin_index(frame, cen, a)];
+        b.box = Sweep::merge(b.box, box);
+        b.count += w;
+      }
     };
     std::uint32_t p = begin;
     for (; p + 1 < end; p += 2) {
-      bin_one(bins, p);
+      bin_one(even, p);
       bin_one(odd, p + 1);
     }
-    if (p < end) bin_one(bins, p);
-    for (int i = 0; i < 3 * nb; ++i) core::bin_add(bins[i], odd[i].box, odd[i].count);
+    if (p < end) bin_one(even, p);
+    core::Bin bins[3 * core::kMaxBins];
+    for (int i = 0; i < 3 * nb; ++i)
+      bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
     const core::BinSplit split = core::best_bin_split(bins, nb, v_.tree.scale);
     core::Aabb node = core::empty_box();
     for (int i = 0; i < nb; ++i) node = core::merge(node, bins[i].box);
