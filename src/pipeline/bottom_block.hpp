@@ -13,6 +13,7 @@
 #include <cstdint>
 
 #include "hlbvh/node.hpp"
+#include "core/sweep_box.hpp"
 #include "pipeline/bottom_split.hpp"
 #include "pipeline/tree_view.hpp"
 
@@ -20,9 +21,13 @@ namespace hlbvh::pipeline {
 
 template <class Key>
 class BlockBuilder {
+  // Boxes travel up the recursion in the sweep's form (SSE on the host): the same values as
+  // core::merge and core::half_area, in fewer instructions.
+  using Sweep = core::DefaultSweep;
+
  public:
   struct Result {
-    core::Aabb box;
+    Sweep::Box box;
     core::Subtree sub;
   };
 
@@ -52,9 +57,9 @@ class BlockBuilder {
     const std::uint32_t right = cursor_;
     const Result r = end - split == 1 ? leaf(cursor_++, split, end)
                                       : build(split, end, same_point, child_cb ? &child_cb[1] : nullptr);
-    const core::Aabb box = core::merge(l.box, r.box);
+    const Sweep::Box box = Sweep::merge(l.box, r.box);
     bool collapsed = false;
-    const core::Subtree sub = core::combine(l.sub, r.sub, core::half_area(box, tv_.scale), tv_.cost, collapsed);
+    const core::Subtree sub = core::combine(l.sub, r.sub, Sweep::area(box, tv_.scale), tv_.cost, collapsed);
     if (collapsed) {
       cursor_ = at + 1;
       write(at, box, begin - first_, kLeafFlag | (end - begin));
@@ -67,11 +72,13 @@ class BlockBuilder {
  private:
   Result leaf(std::uint32_t at, std::uint32_t begin, std::uint32_t end) {
     const std::uint32_t count = end - begin;
-    const core::Aabb box = tv_.leaf_box(begin, count);
+    Sweep::Box box = Sweep::load(tv_.sorted_boxes[begin]);  // as TreeView::leaf_box
+    for (std::uint32_t k = 1; k < count; ++k) box = Sweep::merge(box, Sweep::load(tv_.sorted_boxes[begin + k]));
     write(at, box, begin - first_, kLeafFlag | count);
-    return {box, core::leaf_subtree(count, core::half_area(box, tv_.scale), tv_.cost, begin)};
+    return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin)};
   }
-  void write(std::uint32_t at, const core::Aabb& b, std::uint32_t a, std::uint32_t w) {
+  void write(std::uint32_t at, const Sweep::Box& box, std::uint32_t a, std::uint32_t w) {
+    const core::Aabb b = Sweep::aabb(box);
     block_[at] = Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
   }
 
@@ -96,7 +103,7 @@ inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32
   if (id == core::kInvalid) return;
   BlockBuilder<Key> b(tv, codes, ids, boxes, blocks + 2 * static_cast<std::size_t>(begin), begin);
   const typename BlockBuilder<Key>::Result r = b.build_split(begin, end, split, sp, nullptr);
-  tv.node_box[id] = r.box;
+  tv.node_box[id] = core::DefaultSweep::aabb(r.box);
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;
 }
