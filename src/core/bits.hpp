@@ -23,6 +23,17 @@ HLBVH_HD inline int highest_bit(std::uint64_t x) {
 #endif
 }
 
+/// Sorts a[0, m) ascending by insertion. For unique items (callers put a position in the low
+/// bits) the order is the one any sort gives, so it is stable in effect. Few items: in cache.
+HLBVH_HD inline void insertion_sort(std::uint64_t* a, std::uint32_t m) {
+  for (std::uint32_t i = 1; i < m; ++i) {
+    const std::uint64_t x = a[i];
+    std::uint32_t j = i;
+    for (; j > 0 && a[j - 1] > x; --j) a[j] = a[j - 1];
+    a[j] = x;
+  }
+}
+
 /// Order-preserving map of floats to unsigned integers: a < b exactly when key(a) < key(b)
 /// (for non-NaN floats with -0 canonicalised). Lets box bounds be merged with integer atomics.
 HLBVH_HD inline std::uint32_t float_to_key(float f) {

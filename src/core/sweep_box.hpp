@@ -1,6 +1,7 @@
-// Box arithmetic for the full SAH sweeps of small top-level tasks, in two forms with the same
-// results bit for bit: plain floats (any device), and SSE on the host, where a merge is two
-// instructions instead of six and the half area five lane-wise operations instead of eleven.
+// Box arithmetic for the one-thread hot loops (the full SAH sweep of small top tasks, the bins
+// of depth-first top tasks, the boxes of bottom blocks), in two forms with the same results bit
+// for bit: plain floats (any device), and SSE on the host, where a merge is two instructions
+// instead of six and the half area five lane-wise operations instead of eleven.
 // Both do the same IEEE operations in the same order (min/max, then hi/2 - lo/2, the scale, and
 // (xy + yz) + zx), so the chosen splits do not depend on which one ran.
 #pragma once

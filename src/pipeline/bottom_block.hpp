@@ -72,8 +72,7 @@ class BlockBuilder {
  private:
   Result leaf(std::uint32_t at, std::uint32_t begin, std::uint32_t end) {
     const std::uint32_t count = end - begin;
-    Sweep::Box box = Sweep::load(tv_.sorted_boxes[begin]);  // as TreeView::leaf_box
-    for (std::uint32_t k = 1; k < count; ++k) box = Sweep::merge(box, Sweep::load(tv_.sorted_boxes[begin + k]));
+    const Sweep::Box box = tv_.leaf_box<Sweep>(begin, count);
     write(at, box, begin - first_, kLeafFlag | count);
     return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin)};
   }

@@ -65,13 +65,9 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
   // Insertion sort: the permutation is close to Morton order, so few items move far.
   for (int a = 0; a < 3; ++a) {
     std::uint64_t item[K];
-    for (std::uint32_t j = 0; j < k; ++j) {
-      const std::uint64_t key = core::float_to_key(core::canonical_zero(core::get(cen[j], a)));
-      const std::uint64_t x = key << 32 | j;
-      std::uint32_t i = j;
-      for (; i > 0 && item[i - 1] > x; --i) item[i] = item[i - 1];
-      item[i] = x;
-    }
+    for (std::uint32_t j = 0; j < k; ++j)
+      item[j] = std::uint64_t{core::float_to_key(core::canonical_zero(core::get(cen[j], a)))} << 32 | j;
+    core::insertion_sort(item, k);
     for (std::uint32_t j = 0; j < k; ++j) ord[a][j] = static_cast<std::uint8_t>(item[j]);
   }
 

@@ -6,6 +6,7 @@
 #include "core/aabb.hpp"
 #include "core/refs.hpp"
 #include "core/subtree.hpp"
+#include "core/sweep_box.hpp"
 
 namespace hlbvh::pipeline {
 
@@ -30,9 +31,11 @@ struct TreeView {
   core::CostModel cost;
   core::AreaScale scale;
 
-  HLBVH_HD core::Aabb leaf_box(std::uint32_t first, std::uint32_t count) const {
-    core::Aabb b = sorted_boxes[first];
-    for (std::uint32_t k = 1; k < count; ++k) b = core::merge(b, sorted_boxes[first + k]);
+  /// The box of a leaf, in the box form of `Sweep` (core/sweep_box.hpp).
+  template <class Sweep = core::ScalarSweep>
+  HLBVH_HD typename Sweep::Box leaf_box(std::uint32_t first, std::uint32_t count) const {
+    typename Sweep::Box b = Sweep::load(sorted_boxes[first]);
+    for (std::uint32_t k = 1; k < count; ++k) b = Sweep::merge(b, Sweep::load(sorted_boxes[first + k]));
     return b;
   }
 

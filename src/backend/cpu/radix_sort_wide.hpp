@@ -20,6 +20,7 @@
 
 #include "backend/cpu/memory.hpp"
 #include "backend/cpu/radix_sort.hpp"
+#include "core/bits.hpp"
 
 namespace hlbvh::cpu {
 
@@ -31,16 +32,6 @@ inline constexpr std::uint32_t kStackRun = 2048;
 inline constexpr std::uint32_t kLocalRun = 1u << 16;
 /// Runs (and buckets) up to this long sort by insertion.
 inline constexpr std::uint32_t kInsertionRun = 16;
-
-/// Stable in effect: items are unique (they end in their index), so any order sort will do.
-inline void insertion_sort(std::uint64_t* a, std::uint32_t m) {
-  for (std::uint32_t i = 1; i < m; ++i) {
-    const std::uint64_t x = a[i];
-    std::uint32_t j = i;
-    for (; j > 0 && a[j - 1] > x; --j) a[j] = a[j - 1];
-    a[j] = x;
-  }
-}
 
 /// Writes run [b, e) of (src_keys, src_vals), ordered stably by the key bits below `low_bits`
 /// (at most 32), to the same positions of (dst_keys, dst_vals). `items` and `spare` hold e - b
@@ -58,7 +49,7 @@ inline void sort_local_run(const std::uint64_t* src_keys, const std::uint32_t* s
   }
   const std::uint64_t* sorted = items;
   if (varying != 0 && m <= kInsertionRun) {
-    insertion_sort(items, m);
+    core::insertion_sort(items, m);
   } else if (varying != 0) {
     // One counting pass over the top varying bits (about one bucket per item), then each bucket
     // by insertion, or by std::sort where a skewed run piles many items into one bucket. A
@@ -69,7 +60,8 @@ inline void sort_local_run(const std::uint64_t* src_keys, const std::uint32_t* s
     if (k > top + 1) k = top + 1;
     const int shift = 32 + top + 1 - k;
     const std::uint32_t buckets = 1u << k;
-    std::uint32_t start[(1u << 11) + 1] = {};
+    std::uint32_t start[(1u << 11) + 1];
+    std::fill(start, start + buckets + 1, 0u);
     for (std::uint32_t i = 0; i < m; ++i) ++start[((items[i] >> shift) & (buckets - 1)) + 1];
     for (std::uint32_t d = 0; d < buckets; ++d) start[d + 1] += start[d];
     std::uint32_t cursor[1u << 11];
@@ -80,7 +72,7 @@ inline void sort_local_run(const std::uint64_t* src_keys, const std::uint32_t* s
       if (size > kInsertionRun)
         std::sort(spare + start[d], spare + start[d + 1]);
       else if (size > 1)
-        insertion_sort(spare + start[d], size);
+        core::insertion_sort(spare + start[d], size);
     }
     sorted = spare;
   }
