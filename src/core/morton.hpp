@@ -5,6 +5,11 @@
 
 #include "core/aabb.hpp"
 
+#if defined(__SSE2__) && !defined(__CUDA_ARCH__)
+#include <emmintrin.h>
+#define HLBVH_SIMD_MORTON 1
+#endif
+
 namespace hlbvh::core {
 
 /// Spreads the low 10 bits of v so that there are two zero bits between each.
@@ -18,7 +23,7 @@ HLBVH_HD inline std::uint32_t spread_bits_10(std::uint32_t v) {
 }
 
 /// Spreads the low 21 bits of v so that there are two zero bits between each.
-HLBVH_HD inline std::uint64_t spread_bits_21(std::uint64_t v) {
+HLBVH_HD constexpr std::uint64_t spread_bits_21(std::uint64_t v) {
   v &= 0x1fffffull;
   v = (v | (v << 32)) & 0x001f00000000ffffull;
   v = (v | (v << 16)) & 0x001f0000ff0000ffull;
@@ -26,6 +31,31 @@ HLBVH_HD inline std::uint64_t spread_bits_21(std::uint64_t v) {
   v = (v | (v << 4)) & 0x10c30c30c30c30c3ull;
   v = (v | (v << 2)) & 0x1249249249249249ull;
   return v;
+}
+
+#ifndef __CUDA_ARCH__
+namespace detail {
+/// spread_bits_21 of every 11-bit value: on a CPU two lookups replace the five shift-or-mask
+/// steps and their 64-bit constants (a device keeps the arithmetic: no table in its caches).
+struct SpreadTable {
+  std::uint64_t v[2048];
+};
+constexpr SpreadTable make_spread_table() {
+  SpreadTable t{};
+  for (std::uint32_t i = 0; i < 2048; ++i) t.v[i] = spread_bits_21(i);
+  return t;
+}
+inline constexpr SpreadTable kSpreadTable = make_spread_table();
+}  // namespace detail
+#endif
+
+/// spread_bits_21 of a value below 2^21, by the fastest means of the processor compiling it.
+HLBVH_HD inline std::uint64_t spread_21(std::uint32_t v) {
+#ifdef __CUDA_ARCH__
+  return spread_bits_21(v);
+#else
+  return detail::kSpreadTable.v[v & 2047u] | detail::kSpreadTable.v[v >> 11] << 33;
+#endif
 }
 
 /// The quantisation of the centroid bounds: a point p maps to (p - lo) / (hi - lo) per axis,
@@ -65,10 +95,10 @@ HLBVH_HD inline std::uint32_t morton30(const Vec3& p, const MortonFrame& f) {
 }
 
 HLBVH_HD inline std::uint64_t morton63(const Vec3& p, const MortonFrame& f) {
-  const std::uint64_t x = quantize(p.x, f.half_lo.x, f.inv_half.x, 21);
-  const std::uint64_t y = quantize(p.y, f.half_lo.y, f.inv_half.y, 21);
-  const std::uint64_t z = quantize(p.z, f.half_lo.z, f.inv_half.z, 21);
-  return (spread_bits_21(x) << 2) | (spread_bits_21(y) << 1) | spread_bits_21(z);
+  const std::uint32_t x = quantize(p.x, f.half_lo.x, f.inv_half.x, 21);
+  const std::uint32_t y = quantize(p.y, f.half_lo.y, f.inv_half.y, 21);
+  const std::uint32_t z = quantize(p.z, f.half_lo.z, f.inv_half.z, 21);
+  return (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
 }
 
 /// The code type's encoder, so stages can be written once for both widths.
@@ -82,5 +112,38 @@ template <>
 HLBVH_HD inline std::uint64_t morton_code<std::uint64_t>(const Vec3& p, const MortonFrame& f) {
   return morton63(p, f);
 }
+
+/// The code of a box's centroid. On the host (SSE2) the centroid and the three cells are
+/// computed lane-wise: the same IEEE operations in the same order as centroid() and quantize(),
+/// so the same code.
+template <class Key>
+HLBVH_HD inline Key morton_code_of_box(const Aabb& b, const MortonFrame& f) {
+  return morton_code<Key>(centroid(b), f);
+}
+#if HLBVH_SIMD_MORTON
+template <>
+inline std::uint64_t morton_code_of_box<std::uint64_t>(const Aabb& b, const MortonFrame& f) {
+  static_assert(sizeof(Aabb) == 24, "lo.x .. hi.z are six consecutive floats");
+  const float* p = &b.lo.x;  // lo.xyz hi.x, then lo.z hi.xyz rotated to hi.xyz lo.z
+  const __m128 lo = _mm_loadu_ps(p);
+  const __m128 hi4 = _mm_loadu_ps(p + 2);
+  const __m128 hi = _mm_shuffle_ps(hi4, hi4, _MM_SHUFFLE(0, 3, 2, 1));
+  const __m128 half = _mm_set1_ps(0.5f);
+  const __m128 c = _mm_add_ps(_mm_mul_ps(lo, half), _mm_mul_ps(hi, half));
+  // Lane 3 gets frame zeros, so it computes 0 whatever the box holds there.
+  const __m128 half_lo = _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f);
+  const __m128 inv_half = _mm_setr_ps(f.inv_half.x, f.inv_half.y, f.inv_half.z, 0.0f);
+  const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(c, half), half_lo), inv_half);
+  const __m128 q = _mm_mul_ps(t, _mm_set1_ps(static_cast<float>(1u << 21)));
+  // max(q, 0) is q > 0 ? q : 0 (NaN to 0) and min(c0, m) is c0 < m ? c0 : m, as in quantize().
+  const __m128 c0 = _mm_max_ps(q, _mm_setzero_ps());
+  const __m128 c1 = _mm_min_ps(c0, _mm_set1_ps(static_cast<float>((1u << 21) - 1u)));
+  const __m128i cell = _mm_cvttps_epi32(c1);
+  const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
+  const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
+  const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
+  return (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
+}
+#endif
 
 }  // namespace hlbvh::core

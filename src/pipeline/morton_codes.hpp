@@ -15,7 +15,7 @@ void compute_morton_codes(B& be, BuildState<B, Key>& s) {
   Key* codes = s.codes.data();
   std::uint32_t* ids = s.sorted.data();
   be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) {
-    codes[i] = core::morton_code<Key>(core::centroid(bx[i]), frame);
+    codes[i] = core::morton_code_of_box<Key>(bx[i], frame);
     ids[i] = i;
   });
 }
