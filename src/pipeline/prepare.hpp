@@ -23,7 +23,7 @@ HLBVH_HD inline PrepareSummary merge_summaries(const PrepareSummary& a, const Pr
 }
 
 /// Returns the first primitive with an index out of range, or kInvalid. Primitives with a
-/// non-finite coordinate (or an inverted box) are excluded; -0 becomes +0 so bounds are exact.
+/// non-finite coordinate (or an inverted box) are excluded; the sources make -0 +0 so bounds are exact.
 template <class B, class Key, class Src>
 std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
   const std::uint32_t m = src.count;
@@ -46,8 +46,6 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
         }
         core::Aabb b;
         const bool finite = src.box(i, b);
-        b.lo = {core::canonical_zero(b.lo.x), core::canonical_zero(b.lo.y), core::canonical_zero(b.lo.z)};
-        b.hi = {core::canonical_zero(b.hi.x), core::canonical_zero(b.hi.y), core::canonical_zero(b.hi.z)};
         bx[i] = b;
         ok[i] = finite ? 1u : 0u;
         if (finite) {

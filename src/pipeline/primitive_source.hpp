@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "core/aabb.hpp"
+#include "core/sweep_box.hpp"  // HLBVH_SIMD_SWEEP: SSE on the host
 
 namespace hlbvh::pipeline {
 
@@ -21,24 +22,53 @@ struct TriangleSource {
            indices[3 * i + 2] < num_vertices;
   }
   HLBVH_HD core::Vec3 vertex(std::uint32_t v) const {
-    return {vertices[3 * v], vertices[3 * v + 1], vertices[3 * v + 2]};
+    const float* p = vertices + 3 * std::size_t{v};
+    return {p[0], p[1], p[2]};
   }
-  /// The box, and whether every coordinate is finite.
+  /// The box (-0 made +0, so that bounds are exact whatever the merge order), and whether every
+  /// coordinate is finite.
   HLBVH_HD bool box(std::uint32_t i, core::Aabb& out) const {
     const std::uint32_t a = indices ? indices[3 * i] : 3 * i;
     const std::uint32_t b = indices ? indices[3 * i + 1] : 3 * i + 1;
     const std::uint32_t c = indices ? indices[3 * i + 2] : 3 * i + 2;
+#if HLBVH_SIMD_SWEEP
+    // Host: one register per vertex, the same bits as the scalar path below for finite input
+    // (min/max differ from min_f/max_f only in the sign of a zero, and + 0 makes that +0);
+    // p - p is 0 for a finite coordinate and NaN otherwise.
+    const __m128 p = vertex_lanes(a), q = vertex_lanes(b), r = vertex_lanes(c);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 bad = _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(r, r));
+    const bool finite = (_mm_movemask_ps(_mm_cmpeq_ps(bad, zero)) & 7) == 7;
+    const __m128 lo = _mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, r)), zero);
+    const __m128 hi = _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, r)), zero);
+    // Two overlapping stores fill the six floats: lo.xyz (and hi.x, overwritten), lo.z hi.xyz.
+    float* dst = &out.lo.x;
+    _mm_storeu_ps(dst, lo);
+    const __m128 z_hi = _mm_shuffle_ps(hi, hi, _MM_SHUFFLE(2, 1, 0, 0));
+    _mm_storeu_ps(dst + 2, _mm_move_ss(z_hi, _mm_shuffle_ps(lo, lo, _MM_SHUFFLE(2, 2, 2, 2))));
+    return finite;
+#else
     const core::Vec3 p = vertex(a), q = vertex(b), r = vertex(c);
     const bool finite = core::is_finite(p.x) && core::is_finite(p.y) && core::is_finite(p.z) &&
                         core::is_finite(q.x) && core::is_finite(q.y) && core::is_finite(q.z) &&
                         core::is_finite(r.x) && core::is_finite(r.y) && core::is_finite(r.z);
-    out.lo = core::min3(p, core::min3(q, r));
-    out.hi = core::max3(p, core::max3(q, r));
+    out.lo = core::canonical_zero(core::min3(p, core::min3(q, r)));
+    out.hi = core::canonical_zero(core::max3(p, core::max3(q, r)));
     return finite;
+#endif
   }
+
+#if HLBVH_SIMD_SWEEP
+  /// Vertex v in lanes 0-2; one 16-byte load unless it is the last vertex (lane 3 is junk).
+  __m128 vertex_lanes(std::uint32_t v) const {
+    const float* p = vertices + 3 * std::size_t{v};
+    if (v + 1 < num_vertices) return _mm_loadu_ps(p);
+    return _mm_setr_ps(p[0], p[1], p[2], 0.0f);
+  }
+#endif
 };
 
-/// Boxes given as lo/hi float triples; a box with NaN/Inf or lo > hi is invalid.
+/// Boxes given as lo/hi float triples; a box with NaN/Inf or lo > hi is invalid. -0 becomes +0.
 struct BoxSource {
   const float* lo;
   const float* hi;
@@ -46,8 +76,8 @@ struct BoxSource {
 
   HLBVH_HD bool indices_ok(std::uint32_t) const { return true; }
   HLBVH_HD bool box(std::uint32_t i, core::Aabb& out) const {
-    out.lo = {lo[3 * i], lo[3 * i + 1], lo[3 * i + 2]};
-    out.hi = {hi[3 * i], hi[3 * i + 1], hi[3 * i + 2]};
+    out.lo = core::canonical_zero(core::Vec3{lo[3 * i], lo[3 * i + 1], lo[3 * i + 2]});
+    out.hi = core::canonical_zero(core::Vec3{hi[3 * i], hi[3 * i + 1], hi[3 * i + 2]});
     const bool finite = core::is_finite(out.lo.x) && core::is_finite(out.lo.y) && core::is_finite(out.lo.z) &&
                         core::is_finite(out.hi.x) && core::is_finite(out.hi.y) && core::is_finite(out.hi.z);
     return finite && out.lo.x <= out.hi.x && out.lo.y <= out.hi.y && out.lo.z <= out.hi.z;
