@@ -110,7 +110,7 @@ TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
 #endif
 }
 
-TEST(TopSmall, SimdHalfAreaEqualsTheScalarOneBitForBit) {
+TEST(TopSmall, SimdHalfAreaAndNodeStoreEqualTheScalarOnesBitForBit) {
 #if !HLBVH_SIMD_SWEEP
   GTEST_SKIP() << "this host compiler has no SSE";
 #else
@@ -127,6 +127,16 @@ TEST(TopSmall, SimdHalfAreaEqualsTheScalarOneBitForBit) {
     ASSERT_EQ(std::memcmp(&m, &back, sizeof m), 0);
     const float x = core::ScalarSweep::area(m, s), y = core::SimdSweep::area(ms, s);
     ASSERT_EQ(std::memcmp(&x, &y, sizeof x), 0) << x << " vs " << y;
+    // A node written from either form has the same 32 bytes, whatever was there before.
+    Node from_scalar, from_simd;
+    std::memset(&from_scalar, 0x5a, sizeof(Node));
+    std::memset(&from_simd, 0xa5, sizeof(Node));
+    const std::uint32_t ref_a = static_cast<std::uint32_t>(rng()), ref_b = static_cast<std::uint32_t>(rng());
+    core::ScalarSweep::store_node(&from_scalar, m, ref_a, ref_b);
+    core::SimdSweep::store_node(&from_simd, ms, ref_a, ref_b);
+    ASSERT_EQ(std::memcmp(&from_scalar, &from_simd, sizeof(Node)), 0);
+    ASSERT_EQ(from_simd.a, ref_a);
+    ASSERT_EQ(from_simd.b, ref_b);
   }
 #endif
 }

@@ -7,8 +7,11 @@
 #pragma once
 
 #include <cfloat>
+#include <cstdint>
+#include <cstring>
 
 #include "core/aabb.hpp"
+#include "hlbvh/node.hpp"
 
 #if defined(__SSE__) && !defined(__CUDA_ARCH__)
 #include <xmmintrin.h>
@@ -26,6 +29,10 @@ struct ScalarSweep {
   /// Half area of a box that is not empty (the sweeps merge at least one box first).
   HLBVH_HD static float area(const Box& a, AreaScale s) { return half_area(a, s); }
   HLBVH_HD static Aabb aabb(const Box& a) { return a; }
+  /// Writes an output node with this box.
+  HLBVH_HD static void store_node(Node* dst, const Box& b, std::uint32_t a, std::uint32_t w) {
+    *dst = Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
+  }
 };
 
 #if HLBVH_SIMD_SWEEP
@@ -57,6 +64,15 @@ struct SimdSweep {
     _mm_store_ps(lo, a.lo);
     _mm_store_ps(hi, a.hi);
     return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
+  }
+  /// Three overlapping stores inside the node: lo (lane 3 lands on hi[0]), hi (lane 3 lands on
+  /// a), then a and b.
+  static void store_node(Node* dst, const Box& b, std::uint32_t a, std::uint32_t w) {
+    static_assert(sizeof(Node) == 32, "lo, hi, a, b are eight consecutive words");
+    _mm_storeu_ps(dst->lo, b.lo);
+    _mm_storeu_ps(dst->hi, b.hi);
+    const std::uint64_t ab = std::uint64_t{a} | std::uint64_t{w} << 32;  // little-endian: a first
+    std::memcpy(&dst->a, &ab, sizeof ab);
   }
 };
 using DefaultSweep = SimdSweep;

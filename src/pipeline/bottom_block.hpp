@@ -77,8 +77,7 @@ class BlockBuilder {
     return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin)};
   }
   void write(std::uint32_t at, const Sweep::Box& box, std::uint32_t a, std::uint32_t w) {
-    const core::Aabb b = Sweep::aabb(box);
-    block_[at] = Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
+    Sweep::store_node(block_ + at, box, a, w);
   }
 
   const TreeView& tv_;
