@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/refs.hpp"
+#include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/top_small.hpp"
 
@@ -139,6 +140,23 @@ TEST(TopSmall, SimdHalfAreaAndNodeStoreEqualTheScalarOnesBitForBit) {
     ASSERT_EQ(from_simd.b, ref_b);
   }
 #endif
+}
+
+TEST(TopSmall, BinIndicesOfTheThreeAxesEqualBinIndex) {
+  // Lane-wise on the host; each must be bin_index's, inside the bounds, on them, past them, and
+  // on a flat axis (inverse extent 0).
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> coord(-4.0f, 4.0f);
+  for (int i = 0; i < 200000; ++i) {
+    const int bins = 2 + static_cast<int>(rng() % 63);
+    core::Aabb cb{{coord(rng), coord(rng), coord(rng)}, {}};
+    cb.hi = {cb.lo.x + std::abs(coord(rng)), i % 5 == 0 ? cb.lo.y : cb.lo.y + std::abs(coord(rng)), cb.lo.z + 1.0f};
+    const core::BinFrame frame = core::make_bin_frame(cb, bins);
+    const core::Vec3 c = i % 3 == 0 ? cb.hi : core::Vec3{coord(rng), coord(rng), coord(rng)};
+    int got[3];
+    core::bin_indices(frame, c, got);
+    for (int a = 0; a < 3; ++a) ASSERT_EQ(got[a], core::bin_index(frame, c, a)) << "case " << i << " axis " << a;
+  }
 }
 
 }  // namespace

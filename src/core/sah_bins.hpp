@@ -6,6 +6,11 @@
 
 #include "core/aabb.hpp"
 
+#if defined(__SSE2__) && !defined(__CUDA_ARCH__)
+#include <emmintrin.h>
+#define HLBVH_SIMD_BINS 1
+#endif
+
 namespace hlbvh::core {
 
 inline constexpr int kMaxBins = 64;
@@ -45,6 +50,25 @@ HLBVH_HD inline int bin_index(const BinFrame& f, const Vec3& c, int axis) {
   if (!(q > 0.0f)) return 0;
   if (q >= static_cast<float>(f.bins - 1)) return f.bins - 1;
   return static_cast<int>(q);
+}
+
+/// bin_index along the three axes at once. On the host (SSE2) the three are computed lane-wise:
+/// the same IEEE operations, and max(q, 0) then min(q, bins - 1) before truncation clamp
+/// exactly as bin_index's two tests do (NaN to bin 0).
+HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
+#if HLBVH_SIMD_BINS
+  const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(_mm_setr_ps(c.x, c.y, c.z, 0.0f), _mm_set1_ps(0.5f)),
+                                         _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f)),
+                              _mm_setr_ps(f.inv_half.x, f.inv_half.y, f.inv_half.z, 0.0f));
+  const __m128 q = _mm_mul_ps(t, _mm_set1_ps(static_cast<float>(f.bins)));
+  const __m128 clamped = _mm_min_ps(_mm_max_ps(q, _mm_setzero_ps()), _mm_set1_ps(static_cast<float>(f.bins - 1)));
+  const __m128i i = _mm_cvttps_epi32(clamped);
+  out[0] = _mm_cvtsi128_si32(i);
+  out[1] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, _MM_SHUFFLE(1, 1, 1, 1)));
+  out[2] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, _MM_SHUFFLE(2, 2, 2, 2)));
+#else
+  for (int a = 0; a < 3; ++a) out[a] = bin_index(f, c, a);
+#endif
 }
 
 /// The best boundary: left child = bins [0, bin], right child = bins (bin, bins).

@@ -179,9 +179,9 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         for (int i = 0; i < 3 * nb; ++i) local[i] = core::empty_bin();
         for (std::uint32_t p = p0; p < p1; ++p) {
           const std::uint32_t c = v.perm[p];
-          const core::Vec3 cen = v.cluster_centroid[c];
-          for (int a = 0; a < 3; ++a)
-            core::bin_add(local[a * nb + core::bin_index(frame, cen, a)], v.cluster_box[c], v.cluster_prims[c]);
+          int bin[3];
+          core::bin_indices(frame, v.cluster_centroid[c], bin);
+          for (int a = 0; a < 3; ++a) core::bin_add(local[a * nb + bin[a]], v.cluster_box[c], v.cluster_prims[c]);
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i]);
       }

@@ -51,8 +51,10 @@ class TopBlockBuilder {
       const core::Vec3 cen = v_.cluster_centroid[c];
       const Sweep::Box box = Sweep::load(v_.cluster_box[c]);
       const std::uint32_t w = v_.cluster_prims[c];
+      int bin[3];
+      core::bin_indices(frame, cen, bin);
       for (int a = 0; a < 3; ++a) {
-        SweepBin& b = set[a * nb + core::bin_index(frame, cen, a)];
+        SweepBin& b = set[a * nb + bin[a]];
         b.box = Sweep::merge(b.box, box);
         b.count += w;
       }
