@@ -127,18 +127,36 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   TopTask* cur = queue_a.data();
   TopTask* next = queue_b.data();
+  // Tasks one thread finishes. With depth-first top tasks (the CPU: every task up to
+  // serial_max, so the level passes are only for the first few, widest levels) they wait here
+  // and all run in one launch at the end: their ranges are disjoint from those the level passes
+  // still partition, and one launch balances the threads better than one per level. A device
+  // finishes its small tasks level by level instead, so it reads one counter per level.
+  constexpr bool kDefer = B::kTopBlockMax > 0;
+  auto serial_tasks = be.template alloc<TopTask>(kDefer ? C : 0);
+  std::uint32_t num_serial = 0;
+  std::uint32_t* tp = tmp.data();
   std::uint32_t count = 1;
   while (count > 0) {
     const TopTask* in = cur;
     const std::uint32_t tasks = count;
 
-    // Step: small tasks, one thread each (on the CPU, every task up to serial_max: the level
-    // passes are only for the first few, widest levels).
-    std::uint32_t* tp = tmp.data();
-    be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
-      const TopTask t = in[i];
-      if (t.end - t.begin <= serial_max) build_serial_top<B::kTopBlockMax>(v, tp, t);
-    }, 1);
+    // Step: the small tasks, set aside or finished now, one thread each.
+    if constexpr (kDefer) {
+      num_serial += be.template push_queue<TopTask, 1>(
+          tasks,
+          [=] HLBVH_LAMBDA(std::uint32_t i) {
+            core::Emit<TopTask, 1> out;
+            if (in[i].end - in[i].begin <= serial_max) out.push(in[i]);
+            return out;
+          },
+          serial_tasks.data() + num_serial);
+    } else {
+      be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
+        const TopTask t = in[i];
+        if (t.end - t.begin <= serial_max) build_serial_top<B::kTopBlockMax>(v, tp, t);
+      }, 1);
+    }
 
     // Step: chunks of the large tasks, and each large task's rank among them.
     auto chunks = be.template alloc<std::uint32_t>(tasks);
@@ -286,6 +304,10 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     s.top_level_offsets.push_back(level_base + tasks);
     std::swap(cur, next);
   }
+
+  // Step: the small tasks, one thread each.
+  const TopTask* st = serial_tasks.data();
+  be.for_each(num_serial, [=] HLBVH_LAMBDA(std::uint32_t i) { build_serial_top<B::kTopBlockMax>(v, tp, st[i]); }, 1);
   s.root = be.read(s.external.data() + C);
 }
 
