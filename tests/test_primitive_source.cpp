@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
@@ -36,6 +37,15 @@ TEST(PrimitiveSource, TriangleBoxesMatchTheScalarMinMaxAndFlagNonFiniteVertices)
   for (std::uint32_t t = 0; t < src.count; ++t) {
     core::Aabb b;
     const bool finite = src.box(t, b);
+    // The form prepare reads (SSE registers on the host) holds the same box and flag.
+    core::Aabb stored;
+    core::DefaultSweep::Box in_form;
+    ASSERT_EQ(src.box_as<core::DefaultSweep>(t, stored, in_form), finite) << "triangle " << t;
+    const core::Aabb back = core::DefaultSweep::aabb(in_form);
+    if (finite) {
+      ASSERT_EQ(std::memcmp(&stored, &b, sizeof b), 0) << "triangle " << t;
+      ASSERT_EQ(std::memcmp(&back, &b, sizeof b), 0) << "triangle " << t;
+    }
     const core::Vec3 p = at(v, idx[3 * t]), q = at(v, idx[3 * t + 1]), r = at(v, idx[3 * t + 2]);
     const float all[9] = {p.x, p.y, p.z, q.x, q.y, q.z, r.x, r.y, r.z};
     bool expect_finite = true;

@@ -29,6 +29,12 @@ struct ScalarSweep {
   /// Half area of a box that is not empty (the sweeps merge at least one box first).
   HLBVH_HD static float area(const Box& a, AreaScale s) { return half_area(a, s); }
   HLBVH_HD static Aabb aabb(const Box& a) { return a; }
+  HLBVH_HD static void store(Aabb* dst, const Box& b) { *dst = b; }
+  /// The box's centroid as a point box (core::centroid: lo / 2 + hi / 2).
+  HLBVH_HD static Box centroid_point(const Box& b) {
+    const Vec3 c = centroid(b);
+    return {c, c};
+  }
   /// Writes an output node with this box.
   HLBVH_HD static void store_node(Node* dst, const Box& b, std::uint32_t a, std::uint32_t w) {
     *dst = Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
@@ -64,6 +70,18 @@ struct SimdSweep {
     _mm_store_ps(lo, a.lo);
     _mm_store_ps(hi, a.hi);
     return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
+  }
+  /// Two overlapping stores fill the six floats: lo.xyz (and hi.x, overwritten), lo.z hi.xyz.
+  static void store(Aabb* dst, const Box& b) {
+    float* f = &dst->lo.x;
+    _mm_storeu_ps(f, b.lo);
+    const __m128 z_hi = _mm_shuffle_ps(b.hi, b.hi, _MM_SHUFFLE(2, 1, 0, 0));
+    _mm_storeu_ps(f + 2, _mm_move_ss(z_hi, _mm_shuffle_ps(b.lo, b.lo, _MM_SHUFFLE(2, 2, 2, 2))));
+  }
+  static Box centroid_point(const Box& b) {
+    const __m128 half = _mm_set1_ps(0.5f);
+    const __m128 c = _mm_add_ps(_mm_mul_ps(b.lo, half), _mm_mul_ps(b.hi, half));
+    return {c, c};
   }
   /// Three overlapping stores inside the node: lo (lane 3 lands on hi[0]), hi (lane 3 lands on
   /// a), then a and b.

@@ -4,21 +4,26 @@
 #include <cstdint>
 
 #include "core/refs.hpp"
+#include "core/sweep_box.hpp"
 #include "pipeline/build_state.hpp"
 
 namespace hlbvh::pipeline {
 
 /// What one pass over the input learns: bounds of the valid boxes and of their centroids, how
-/// many are valid, and the first primitive with an index out of range.
+/// many are valid, and the first primitive with an index out of range. Boxes are in the form of
+/// the backend's `Sweep` (SSE registers on the host: a merge is two instructions).
+template <class Box>
 struct PrepareSummary {
-  core::Aabb box;
-  core::Aabb cbox;
+  Box box;
+  Box cbox;
   std::uint32_t valid;
   std::uint32_t first_bad;
 };
 
-HLBVH_HD inline PrepareSummary merge_summaries(const PrepareSummary& a, const PrepareSummary& b) {
-  return {core::merge(a.box, b.box), core::merge(a.cbox, b.cbox), a.valid + b.valid,
+template <class Sweep>
+HLBVH_HD inline PrepareSummary<typename Sweep::Box> merge_summaries(const PrepareSummary<typename Sweep::Box>& a,
+                                                                   const PrepareSummary<typename Sweep::Box>& b) {
+  return {Sweep::merge(a.box, b.box), Sweep::merge(a.cbox, b.cbox), a.valid + b.valid,
           a.first_bad < b.first_bad ? a.first_bad : b.first_bad};
 }
 
@@ -35,26 +40,25 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
 
   // Step: one pass writes each box and its validity and reduces the bounds (the backends run
   // the map exactly once per index, so it may write).
-  const PrepareSummary sum = be.reduce(
-      m, PrepareSummary{core::empty_box(), core::empty_box(), 0u, core::kInvalid},
+  using Sweep = typename B::Sweep;
+  using Summary = PrepareSummary<typename Sweep::Box>;
+  const Summary none{Sweep::empty(), Sweep::empty(), 0u, core::kInvalid};
+  const Summary sum = be.reduce(
+      m, none,
       [=] HLBVH_LAMBDA(std::uint32_t i) {
-        PrepareSummary r{core::empty_box(), core::empty_box(), 0u, core::kInvalid};
+        Summary r = none;
         if (!src.indices_ok(i)) {
           ok[i] = 0;
           r.first_bad = i;
           return r;
         }
-        core::Aabb b;
-        const bool finite = src.box(i, b);
-        bx[i] = b;
+        typename Sweep::Box b;
+        const bool finite = src.template box_as<Sweep>(i, bx[i], b);
         ok[i] = finite ? 1u : 0u;
-        if (finite) {
-          const core::Vec3 c = core::centroid(b);
-          r = {b, {c, c}, 1u, core::kInvalid};
-        }
+        if (finite) r = {b, Sweep::centroid_point(b), 1u, core::kInvalid};
         return r;
       },
-      [] HLBVH_LAMBDA(const PrepareSummary& a, const PrepareSummary& b) { return merge_summaries(a, b); });
+      [] HLBVH_LAMBDA(const Summary& a, const Summary& b) { return merge_summaries<Sweep>(a, b); });
   if (sum.first_bad != core::kInvalid) return sum.first_bad;
 
   // Step: compact the valid primitives (skipped when none is excluded, the common case).
@@ -76,9 +80,9 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
       }
     });
   }
-  s.scene = sum.box;
-  s.centroid_bounds = sum.cbox;
-  s.area_scale = core::make_area_scale(sum.box);
+  s.scene = Sweep::aabb(sum.box);
+  s.centroid_bounds = Sweep::aabb(sum.cbox);
+  s.area_scale = core::make_area_scale(s.scene);
   return core::kInvalid;
 }
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "core/aabb.hpp"
 #include "core/sweep_box.hpp"  // HLBVH_SIMD_SWEEP: SSE on the host
@@ -28,26 +29,15 @@ struct TriangleSource {
   /// The box (-0 made +0, so that bounds are exact whatever the merge order), and whether every
   /// coordinate is finite.
   HLBVH_HD bool box(std::uint32_t i, core::Aabb& out) const {
+#if HLBVH_SIMD_SWEEP
+    core::SimdSweep::Box b;
+    const bool finite = simd_box(i, b);
+    core::SimdSweep::store(&out, b);
+    return finite;
+#else
     const std::uint32_t a = indices ? indices[3 * i] : 3 * i;
     const std::uint32_t b = indices ? indices[3 * i + 1] : 3 * i + 1;
     const std::uint32_t c = indices ? indices[3 * i + 2] : 3 * i + 2;
-#if HLBVH_SIMD_SWEEP
-    // Host: one register per vertex, the same bits as the scalar path below for finite input
-    // (min/max differ from min_f/max_f only in the sign of a zero, and + 0 makes that +0);
-    // p - p is 0 for a finite coordinate and NaN otherwise.
-    const __m128 p = vertex_lanes(a), q = vertex_lanes(b), r = vertex_lanes(c);
-    const __m128 zero = _mm_setzero_ps();
-    const __m128 bad = _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(r, r));
-    const bool finite = (_mm_movemask_ps(_mm_cmpeq_ps(bad, zero)) & 7) == 7;
-    const __m128 lo = _mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, r)), zero);
-    const __m128 hi = _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, r)), zero);
-    // Two overlapping stores fill the six floats: lo.xyz (and hi.x, overwritten), lo.z hi.xyz.
-    float* dst = &out.lo.x;
-    _mm_storeu_ps(dst, lo);
-    const __m128 z_hi = _mm_shuffle_ps(hi, hi, _MM_SHUFFLE(2, 1, 0, 0));
-    _mm_storeu_ps(dst + 2, _mm_move_ss(z_hi, _mm_shuffle_ps(lo, lo, _MM_SHUFFLE(2, 2, 2, 2))));
-    return finite;
-#else
     const core::Vec3 p = vertex(a), q = vertex(b), r = vertex(c);
     const bool finite = core::is_finite(p.x) && core::is_finite(p.y) && core::is_finite(p.z) &&
                         core::is_finite(q.x) && core::is_finite(q.y) && core::is_finite(q.z) &&
@@ -58,7 +48,36 @@ struct TriangleSource {
 #endif
   }
 
+  /// The same box, also in `Sweep`'s form (on the host, SSE registers that need no reload).
+  template <class Sweep>
+  HLBVH_HD bool box_as(std::uint32_t i, core::Aabb& stored, typename Sweep::Box& out) const {
 #if HLBVH_SIMD_SWEEP
+    if constexpr (std::is_same_v<Sweep, core::SimdSweep>) {
+      const bool finite = simd_box(i, out);
+      core::SimdSweep::store(&stored, out);
+      return finite;
+    }
+#endif
+    const bool finite = box(i, stored);
+    out = Sweep::load(stored);
+    return finite;
+  }
+
+#if HLBVH_SIMD_SWEEP
+  /// The box in SSE registers: the same bits as the scalar path for finite input (min/max
+  /// differ from min_f/max_f only in the sign of a zero, and + 0 makes that +0); p - p is 0 for
+  /// a finite coordinate and NaN otherwise.
+  bool simd_box(std::uint32_t i, core::SimdSweep::Box& out) const {
+    const std::uint32_t a = indices ? indices[3 * i] : 3 * i;
+    const std::uint32_t b = indices ? indices[3 * i + 1] : 3 * i + 1;
+    const std::uint32_t c = indices ? indices[3 * i + 2] : 3 * i + 2;
+    const __m128 p = vertex_lanes(a), q = vertex_lanes(b), r = vertex_lanes(c);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 bad = _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(r, r));
+    out.lo = _mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, r)), zero);
+    out.hi = _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, r)), zero);
+    return (_mm_movemask_ps(_mm_cmpeq_ps(bad, zero)) & 7) == 7;
+  }
   /// Vertex v in lanes 0-2; one 16-byte load unless it is the last vertex (lane 3 is junk).
   __m128 vertex_lanes(std::uint32_t v) const {
     const float* p = vertices + 3 * std::size_t{v};
@@ -81,6 +100,12 @@ struct BoxSource {
     const bool finite = core::is_finite(out.lo.x) && core::is_finite(out.lo.y) && core::is_finite(out.lo.z) &&
                         core::is_finite(out.hi.x) && core::is_finite(out.hi.y) && core::is_finite(out.hi.z);
     return finite && out.lo.x <= out.hi.x && out.lo.y <= out.hi.y && out.lo.z <= out.hi.z;
+  }
+  template <class Sweep>
+  HLBVH_HD bool box_as(std::uint32_t i, core::Aabb& stored, typename Sweep::Box& out) const {
+    const bool ok = box(i, stored);
+    out = Sweep::load(stored);
+    return ok;
   }
 };
 

@@ -17,6 +17,7 @@
 #include "backend/cpu/radix_sort.hpp"
 #include "backend/cpu/radix_sort_wide.hpp"
 #include "core/emit.hpp"
+#include "core/sweep_box.hpp"
 
 namespace hlbvh::cpu {
 
@@ -24,6 +25,8 @@ class Backend {
  public:
   template <class T>
   using Buffer = cpu::Buffer<T>;
+  /// Box arithmetic of the stages' host loops: SSE where the compiler has it.
+  using Sweep = core::DefaultSweep;
 
   /// Clusters per work item when the top level bins large tasks (local bins, then one merge).
   static constexpr std::uint32_t kTopChunk = 256;

@@ -21,6 +21,7 @@
 #include <utility>
 
 #include "core/emit.hpp"
+#include "core/sweep_box.hpp"
 #include "hlbvh/cuda.hpp"
 #include "hlbvh/errors.hpp"
 
@@ -225,6 +226,8 @@ class Backend {
  public:
   template <class T>
   using Buffer = cuda::Buffer<T>;
+  /// Box arithmetic of the stages: plain floats (the same type in the host and device passes).
+  using Sweep = core::ScalarSweep;
 
   /// Clusters per work item when the top level bins large tasks: one, each merged into its
   /// task's bins with integer atomics (the seed's per-cluster binning).
