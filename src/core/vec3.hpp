@@ -35,7 +35,9 @@ HLBVH_HD inline Vec3 half_extent(const Vec3& lo, const Vec3& hi) {
 
 /// Turns -0 into +0 so that min/max give the same bits whatever the order of their operands.
 HLBVH_HD inline float canonical_zero(float v) { return v + 0.0f; }
-HLBVH_HD inline Vec3 canonical_zero(const Vec3& v) { return {canonical_zero(v.x), canonical_zero(v.y), canonical_zero(v.z)}; }
+HLBVH_HD inline Vec3 canonical_zero(const Vec3& v) {
+  return {canonical_zero(v.x), canonical_zero(v.y), canonical_zero(v.z)};
+}
 
 /// 1 / h for a positive extent h (clamped to stay finite for a subnormal one), 0 for a flat one.
 HLBVH_HD inline float inverse_or_zero(float h) {
