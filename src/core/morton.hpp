@@ -4,8 +4,9 @@
 #include <cstdint>
 
 #include "core/aabb.hpp"
+#include "core/sweep_box.hpp"
 
-#if defined(__SSE2__) && !defined(__CUDA_ARCH__)
+#if HLBVH_SIMD_SWEEP && defined(__SSE2__)
 #include <emmintrin.h>
 #define HLBVH_SIMD_MORTON 1
 #endif
@@ -113,9 +114,9 @@ HLBVH_HD inline std::uint64_t morton_code<std::uint64_t>(const Vec3& p, const Mo
   return morton63(p, f);
 }
 
-/// The code of a box's centroid. On the host (SSE2) the centroid and the three cells are
-/// computed lane-wise: the same IEEE operations in the same order as centroid() and quantize(),
-/// so the same code.
+/// The code of a box's centroid. On the host (SSE2) the centroid (SimdSweep's) and the three
+/// cells are computed lane-wise: the same IEEE operations in the same order as centroid() and
+/// quantize(), so the same code.
 template <class Key>
 HLBVH_HD inline Key morton_code_of_box(const Aabb& b, const MortonFrame& f) {
   return morton_code<Key>(centroid(b), f);
@@ -123,17 +124,11 @@ HLBVH_HD inline Key morton_code_of_box(const Aabb& b, const MortonFrame& f) {
 #if HLBVH_SIMD_MORTON
 template <>
 inline std::uint64_t morton_code_of_box<std::uint64_t>(const Aabb& b, const MortonFrame& f) {
-  static_assert(sizeof(Aabb) == 24, "lo.x .. hi.z are six consecutive floats");
-  const float* p = &b.lo.x;  // lo.xyz hi.x, then lo.z hi.xyz rotated to hi.xyz lo.z
-  const __m128 lo = _mm_loadu_ps(p);
-  const __m128 hi4 = _mm_loadu_ps(p + 2);
-  const __m128 hi = _mm_shuffle_ps(hi4, hi4, _MM_SHUFFLE(0, 3, 2, 1));
-  const __m128 half = _mm_set1_ps(0.5f);
-  const __m128 c = _mm_add_ps(_mm_mul_ps(lo, half), _mm_mul_ps(hi, half));
+  const __m128 c = SimdSweep::centroid_point(SimdSweep::load(b)).lo;
   // Lane 3 gets frame zeros, so it computes 0 whatever the box holds there.
   const __m128 half_lo = _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f);
   const __m128 inv_half = _mm_setr_ps(f.inv_half.x, f.inv_half.y, f.inv_half.z, 0.0f);
-  const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(c, half), half_lo), inv_half);
+  const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(c, _mm_set1_ps(0.5f)), half_lo), inv_half);
   const __m128 q = _mm_mul_ps(t, _mm_set1_ps(static_cast<float>(1u << 21)));
   // max(q, 0) is q > 0 ? q : 0 (NaN to 0) and min(c0, m) is c0 < m ? c0 : m, as in quantize().
   const __m128 c0 = _mm_max_ps(q, _mm_setzero_ps());
