@@ -1,5 +1,6 @@
-// The full SAH sweep of small top-level tasks: its SSE box arithmetic (the host's) against the
-// plain-float one (a device's) on random cluster sets, byte for byte.
+// The full SAH sweep of small top-level tasks: against its definition, and its SSE box
+// arithmetic (the host's) against the plain-float one (a device's), on random cluster sets,
+// byte for byte.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -109,6 +110,83 @@ TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
     }());
   }
 #endif
+}
+
+/// The sweep as it is defined, without its shortcuts: at every node, each axis's clusters in
+/// centroid order (ties: the task's order on entry), every split position from the left, the
+/// cost w_l * A_l + w_r * A_r with the right sides accumulated from the end, the first cheapest
+/// split kept; the children cover the positions left and right of it.
+struct ReferenceSweep {
+  const ClusterSet& s;
+  Result& r;
+  core::AreaScale scale;
+
+  void build(std::vector<std::uint32_t> items, std::uint32_t pos, std::uint32_t slot) {
+    const auto m = static_cast<std::uint32_t>(items.size());
+    if (m == 1) {
+      core::store_ref(slot, r.external[s.order[items[0]]], r.children.data(), r.external.data());
+      r.perm[pos] = s.order[items[0]];
+      return;
+    }
+    std::vector<std::uint32_t> best_order;
+    std::uint32_t best_pos = 0;
+    float best_cost = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+      std::vector<std::uint32_t> o = items;  // j: position on entry
+      auto key = [&](std::uint32_t j) {
+        return core::float_to_key(core::canonical_zero(core::get(s.centroid[s.order[j]], a)));
+      };
+      std::sort(o.begin(), o.end(), [&](auto x, auto y) { return key(x) != key(y) ? key(x) < key(y) : x < y; });
+      std::vector<float> right(m);
+      core::Aabb acc = core::empty_box();
+      std::uint32_t w = 0;
+      for (std::uint32_t i = m - 1; i > 0; --i) {
+        acc = core::merge(acc, s.box[s.order[o[i]]]);
+        w += s.prims[s.order[o[i]]];
+        right[i] = static_cast<float>(w) * core::half_area(acc, scale);
+      }
+      acc = core::empty_box();
+      w = 0;
+      for (std::uint32_t i = 0; i + 1 < m; ++i) {
+        acc = core::merge(acc, s.box[s.order[o[i]]]);
+        w += s.prims[s.order[o[i]]];
+        const float cost = static_cast<float>(w) * core::half_area(acc, scale) + right[i + 1];
+        if (best_order.empty() || cost < best_cost) {
+          best_cost = cost;
+          best_pos = i + 1;
+          best_order = o;
+        }
+      }
+    }
+    core::Aabb node = core::empty_box();
+    for (std::uint32_t j : items) node = core::merge(node, s.box[s.order[j]]);
+    const std::uint32_t id = pos + best_pos - 1;  // node_id with top_base 0
+    core::store_ref(slot, id, r.children.data(), r.external.data());
+    r.node_box[id] = node;
+    build({best_order.begin(), best_order.begin() + best_pos}, pos, core::child_slot(id, 0));
+    build({best_order.begin() + best_pos, best_order.end()}, pos + best_pos, core::child_slot(id, 1));
+  }
+};
+
+TEST(TopSmall, SweepBuildsTheTreeOfItsDefinition) {
+  std::mt19937 rng(29);
+  for (int trial = 0; trial < 400; ++trial) {
+    const std::uint32_t k = 2 + rng() % (pipeline::kSmallTopTask - 1);
+    const ClusterSet s = random_clusters(k, rng);
+    const Result got = run<core::DefaultSweep>(s);
+    Result want;
+    want.perm.assign(k, 0u);
+    want.children.assign(2 * k, 0u);
+    want.external = s.external;
+    want.node_box.assign(k, core::empty_box());
+    std::vector<std::uint32_t> all(k);
+    for (std::uint32_t j = 0; j < k; ++j) all[j] = j;
+    ReferenceSweep{s, want, core::AreaScale{1.0f / 64.0f}}.build(all, 0u, core::external_slot(k));
+    ASSERT_EQ(want.perm, got.perm) << "trial " << trial << " k " << k;
+    ASSERT_EQ(want.children, got.children) << "trial " << trial << " k " << k;
+    ASSERT_EQ(want.external, got.external) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.node_box, got.node_box)) << "trial " << trial;
+  }
 }
 
 TEST(TopSmall, SimdHalfAreaAndNodeStoreEqualTheScalarOnesBitForBit) {

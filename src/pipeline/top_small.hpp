@@ -76,14 +76,25 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
   };
   Frame stack[K];
   std::uint32_t created[K];
-  float right_area[K];
-  std::uint32_t right_weight[K];
+  float right_cost[K];  // weight times half area of the clusters at and after a position
   int sp = 0, nc = 0;
   stack[sp++] = {slot, 0u, k};
   while (sp > 0) {
     const Frame f = stack[--sp];
     if (f.end - f.begin == 1) {
       v.link(f.slot, v.external[cid[ord[0][f.begin]]]);
+      continue;
+    }
+    if (f.end - f.begin == 2) {
+      // Every axis makes the same two children at the same cost (a sum of the same two
+      // products), so the sweep would keep the first: axis 0, whose order ord[0] is.
+      const std::uint8_t a = ord[0][f.begin], b = ord[0][f.begin + 1];
+      const std::uint32_t id = v.node_id(begin + f.begin + 1);
+      v.link(f.slot, id);
+      v.tree.node_box[id] = Sweep::aabb(Sweep::merge(box[a], box[b]));
+      created[nc++] = id;
+      v.link(core::child_slot(id, 0), v.external[cid[a]]);
+      v.link(core::child_slot(id, 1), v.external[cid[b]]);
       continue;
     }
     // Step: the cheapest split position over the three axes (ties: lower axis, lower position).
@@ -97,16 +108,14 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
       for (std::uint32_t i = f.end - 1; i > f.begin; --i) {
         acc = Sweep::merge(acc, box[ord[a][i]]);
         w += weight[ord[a][i]];
-        right_area[i] = Sweep::area(acc, v.tree.scale);
-        right_weight[i] = w;
+        right_cost[i] = static_cast<float>(w) * Sweep::area(acc, v.tree.scale);
       }
       acc = Sweep::empty();
       w = 0;
       for (std::uint32_t i = f.begin; i + 1 < f.end; ++i) {
         acc = Sweep::merge(acc, box[ord[a][i]]);
         w += weight[ord[a][i]];
-        const float cost = static_cast<float>(w) * Sweep::area(acc, v.tree.scale) +
-                           static_cast<float>(right_weight[i + 1]) * right_area[i + 1];
+        const float cost = static_cast<float>(w) * Sweep::area(acc, v.tree.scale) + right_cost[i + 1];
         if (best_pos == 0 || cost < best_cost) {
           best_cost = cost;
           best_axis = a;
