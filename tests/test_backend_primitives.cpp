@@ -14,6 +14,19 @@
 namespace hlbvh {
 namespace {
 
+/// The backend's sort_codes on a copy of `keys`: the sorted codes and the index each came from.
+template <class Key>
+void sort_with_backend(const std::vector<Key>& keys, int bits, std::vector<Key>& sorted, std::vector<std::uint32_t>& order) {
+  cpu::Backend be;
+  const auto n = static_cast<std::uint32_t>(keys.size());
+  auto codes = be.alloc<Key>(n);
+  auto ids = be.alloc<std::uint32_t>(n);
+  std::copy(keys.begin(), keys.end(), codes.data());
+  be.sort_codes(codes, ids, n, bits);
+  sorted.assign(codes.data(), codes.data() + n);
+  order.assign(ids.data(), ids.data() + n);
+}
+
 // Keys have `random_bits` random low bits and the fixed `high` bits above; sorted over `bits`.
 template <class Key>
 void check_sort(std::uint32_t n, int bits, std::uint32_t seed, int random_bits = -1, Key high = 0) {
@@ -25,16 +38,13 @@ void check_sort(std::uint32_t n, int bits, std::uint32_t seed, int random_bits =
   for (auto& k : keys) k = (static_cast<Key>(rng()) & mask) | constant_mask;
   // Many duplicates too: stability is visible only with equal keys.
   for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
-  std::vector<std::uint32_t> vals(n);
-  std::iota(vals.begin(), vals.end(), 0u);
-
+  std::vector<std::uint32_t> vals;
   std::vector<std::uint32_t> expected(n);
   std::iota(expected.begin(), expected.end(), 0u);
   std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return keys[a] < keys[b]; });
 
-  cpu::Backend be;
-  std::vector<Key> sorted_keys = keys;
-  be.sort_pairs(sorted_keys.data(), vals.data(), n, bits);
+  std::vector<Key> sorted_keys;
+  sort_with_backend(keys, bits, sorted_keys, vals);
   for (std::uint32_t i = 0; i < n; ++i) {
     ASSERT_EQ(vals[i], expected[i]) << "n=" << n << " bits=" << bits << " at " << i;
     ASSERT_EQ(sorted_keys[i], keys[expected[i]]);
@@ -62,15 +72,14 @@ TEST(BackendSort, WideKeysWithLongRunsOfEqualHighBitsMatchStableSort) {
     }
     for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
     keys[n / 2] |= 1ull << 63;  // above the bits in use: carried, not sorted on
-    std::vector<std::uint32_t> vals(n);
-    std::iota(vals.begin(), vals.end(), 0u);
     const std::uint64_t used = (1ull << 63) - 1;
-    std::vector<std::uint32_t> expected = vals;
+    std::vector<std::uint32_t> expected(n);
+    std::iota(expected.begin(), expected.end(), 0u);
     std::stable_sort(expected.begin(), expected.end(),
                      [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
-    cpu::Backend be;
-    std::vector<std::uint64_t> sorted_keys = keys;
-    be.sort_pairs(sorted_keys.data(), vals.data(), n, 63);
+    std::vector<std::uint64_t> sorted_keys;
+    std::vector<std::uint32_t> vals;
+    sort_with_backend(keys, 63, sorted_keys, vals);
     for (std::uint32_t i = 0; i < n; ++i) {
       ASSERT_EQ(vals[i], expected[i]) << "cells=" << cells << " at " << i;
       ASSERT_EQ(sorted_keys[i], keys[expected[i]]);
@@ -83,11 +92,41 @@ TEST(BackendSort, SkipsConstantDigitsAndStillSorts) {
   check_sort<std::uint32_t>(100000, 5, 3);
   check_sort<std::uint32_t>(100000, 30, 4, 12, 0x2ac00000u);
   check_sort<std::uint64_t>(100000, 63, 5, 40, 0x7ff0000000000000ull);
-  std::vector<std::uint32_t> keys(70000, 0x2aaaaaaau), vals(70000);
-  std::iota(vals.begin(), vals.end(), 0u);
-  cpu::Backend be;
-  be.sort_pairs(keys.data(), vals.data(), 70000, 30);
+  const std::vector<std::uint32_t> keys(70000, 0x2aaaaaaau);
+  std::vector<std::uint32_t> sorted, vals;
+  sort_with_backend(keys, 30, sorted, vals);
   for (std::uint32_t i = 0; i < 70000; ++i) ASSERT_EQ(vals[i], i);
+  EXPECT_EQ(sorted, keys);
+}
+
+// Bits at and above end_bit ride along unsorted, for 32- and 64-bit codes, and a 64-bit code
+// whose bits in use fit in 32 (one phase) or reach a little past them (short low bits).
+template <class Key>
+void check_carried_bits(int bits, std::uint32_t seed) {
+  std::mt19937_64 rng(seed);
+  const std::uint32_t n = 150001;
+  std::vector<Key> keys(n);
+  for (auto& k : keys) k = static_cast<Key>(rng());
+  for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
+  const Key used = (Key{1} << bits) - 1;
+  std::vector<std::uint32_t> expected(n);
+  std::iota(expected.begin(), expected.end(), 0u);
+  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
+  std::vector<Key> sorted;
+  std::vector<std::uint32_t> order;
+  sort_with_backend(keys, bits, sorted, order);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    ASSERT_EQ(order[i], expected[i]) << "bits=" << bits << " at " << i;
+    ASSERT_EQ(sorted[i], keys[expected[i]]);
+  }
+}
+
+TEST(BackendSort, CarriesTheBitsAboveTheOnesInUse) {
+  check_carried_bits<std::uint32_t>(20, 1);
+  check_carried_bits<std::uint64_t>(20, 2);
+  check_carried_bits<std::uint64_t>(32, 3);
+  check_carried_bits<std::uint64_t>(40, 4);
+  check_carried_bits<std::uint64_t>(63, 5);
 }
 
 TEST(BackendScan, ExclusiveScanMatchesSerial) {

@@ -9,15 +9,10 @@ namespace hlbvh::pipeline {
 template <class B, class Key>
 void compute_morton_codes(B& be, BuildState<B, Key>& s) {
   s.codes = be.template alloc<Key>(s.n);
-  s.sorted = be.template alloc<std::uint32_t>(s.n);
   const core::MortonFrame frame = core::make_morton_frame(s.centroid_bounds);
   const core::Aabb* bx = s.boxes.data();
   Key* codes = s.codes.data();
-  std::uint32_t* ids = s.sorted.data();
-  be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) {
-    codes[i] = core::morton_code_of_box<Key>(bx[i], frame);
-    ids[i] = i;
-  });
+  be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) { codes[i] = core::morton_code_of_box<Key>(bx[i], frame); });
 }
 
 }  // namespace hlbvh::pipeline

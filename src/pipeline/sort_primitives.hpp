@@ -1,5 +1,5 @@
-// Stage 3, sort: (code, primitive) pairs by code over the bits in use, then the primitive boxes
-// gathered into sorted order so that every later stage reads them sequentially.
+// Stage 3, sort: the codes over the bits in use, with the primitive each came from, then the
+// primitive boxes gathered into sorted order so that every later stage reads them sequentially.
 #pragma once
 
 #include "pipeline/build_state.hpp"
@@ -8,7 +8,8 @@ namespace hlbvh::pipeline {
 
 template <class B, class Key>
 void sort_primitives(B& be, BuildState<B, Key>& s) {
-  be.sort_pairs(s.codes.data(), s.sorted.data(), s.n, s.params.morton_bits);
+  s.sorted = be.template alloc<std::uint32_t>(s.n);
+  be.sort_codes(s.codes, s.sorted, s.n, s.params.morton_bits);
   s.sorted_boxes = be.template alloc<core::Aabb>(s.n);
   const core::Aabb* bx = s.boxes.data();
   const std::uint32_t* ids = s.sorted.data();

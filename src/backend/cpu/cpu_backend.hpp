@@ -14,8 +14,7 @@
 #include <tbb/task_arena.h>
 
 #include "backend/cpu/memory.hpp"
-#include "backend/cpu/radix_sort.hpp"
-#include "backend/cpu/radix_sort_wide.hpp"
+#include "backend/cpu/sort_codes.hpp"
 #include "core/emit.hpp"
 #include "core/sweep_box.hpp"
 
@@ -101,13 +100,11 @@ class Backend {
         [](std::uint32_t a, std::uint32_t b) { return a + b; });
   }
 
-  /// Sorts (keys, vals) by the low `end_bit` bits of the keys, stably.
+  /// Sorts `codes` stably by their bits below end_bit: `codes` then holds the sorted codes (it
+  /// may have been swapped for another buffer) and order[k] the index the k-th code came from.
   template <class Key>
-  void sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit) {
-    if constexpr (sizeof(Key) == 8) {
-      if (end_bit > 32) return radix_sort_pairs_wide(keys, vals, n, end_bit, &memory_);
-    }
-    radix_sort_pairs(keys, vals, n, end_bit, &memory_);
+  void sort_codes(Buffer<Key>& codes, Buffer<std::uint32_t>& order, std::uint32_t n, int end_bit) {
+    cpu::sort_codes(codes, order.data(), n, end_bit, &memory_);
   }
 
   /// The work-queue push: f(i) returns what task i emits; the emitted tasks are appended to

@@ -177,6 +177,11 @@ struct FillOp {
   __host__ __device__ void operator()(std::uint32_t i) const { p[i] = v; }
 };
 
+struct IotaOp {
+  std::uint32_t* p;
+  __host__ __device__ void operator()(std::uint32_t i) const { p[i] = i; }
+};
+
 /// Stores one value (passed as a kernel parameter, so the host need not wait for the copy).
 template <class T>
 __global__ void store(T* p, T v) {
@@ -297,29 +302,30 @@ class Backend {
     return read(total);
   }
 
-  /// Sorts (keys, vals) by the bits [0, end_bit) of the keys, stably (LSD radix sort).
+  /// Sorts `codes` stably by their bits below end_bit (LSD radix sort): `codes` then holds the
+  /// sorted codes and order[k] the index the k-th came from. Either may have been swapped for
+  /// the sort's other buffer: no copy back after an odd number of passes.
   template <class Key>
-  void sort_pairs(Key* keys, std::uint32_t* vals, std::uint32_t n, int end_bit) {
-    if (n <= 1) return;
+  void sort_codes(Buffer<Key>& codes, Buffer<std::uint32_t>& order, std::uint32_t n, int end_bit) {
+    if (n == 0) return;
     const int items = checked_items(n);
-    auto keys_alt = alloc<Key>(n);
-    auto vals_alt = alloc<std::uint32_t>(n);
+    std::uint32_t* ids = order.data();
+    for_each(n, kernels::IotaOp{ids});
+    if (n == 1) return;
+    auto codes_alt = alloc<Key>(n);
+    auto order_alt = alloc<std::uint32_t>(n);
     std::size_t temp_bytes = 0;
     {
-      cub::DoubleBuffer<Key> k(keys, keys_alt.data());
-      cub::DoubleBuffer<std::uint32_t> v(vals, vals_alt.data());
+      cub::DoubleBuffer<Key> k(codes.data(), codes_alt.data());
+      cub::DoubleBuffer<std::uint32_t> v(ids, order_alt.data());
       HLBVH_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp_bytes, k, v, items, 0, end_bit, stream_));
     }
     auto temp = alloc<unsigned char>(std::max<std::size_t>(temp_bytes, 1));
-    cub::DoubleBuffer<Key> k(keys, keys_alt.data());
-    cub::DoubleBuffer<std::uint32_t> v(vals, vals_alt.data());
+    cub::DoubleBuffer<Key> k(codes.data(), codes_alt.data());
+    cub::DoubleBuffer<std::uint32_t> v(ids, order_alt.data());
     HLBVH_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(temp.data(), temp_bytes, k, v, items, 0, end_bit, stream_));
-    // An odd number of passes leaves the result in the alternate buffers.
-    if (k.Current() != keys)
-      HLBVH_CUDA_CHECK(cudaMemcpyAsync(keys, k.Current(), n * sizeof(Key), cudaMemcpyDeviceToDevice, stream_));
-    if (v.Current() != vals)
-      HLBVH_CUDA_CHECK(
-          cudaMemcpyAsync(vals, v.Current(), n * sizeof(std::uint32_t), cudaMemcpyDeviceToDevice, stream_));
+    if (k.Current() != codes.data()) codes.swap(codes_alt);
+    if (v.Current() != ids) order.swap(order_alt);
   }
 
   /// The work-queue push (kernels::push_queue): appends what f(i) emits for i in [0, n) to

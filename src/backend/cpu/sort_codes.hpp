@@ -1,0 +1,177 @@
+// The CPU backend's sort of Morton codes: the stable order of the codes by their bits in use,
+// as the sorted codes and the index each came from.
+//
+// Codes of up to 32 bits travel in one radix-sorted item with their index. Wider codes sort in
+// two phases, at about the cost of 32-bit ones: phase 1 radix-sorts (the highest 32 bits in use,
+// index) items; phase 2 sorts every run of equal high bits by the remaining low bits, reading
+// the codes through the indices. Morton codes make the runs short (a few primitives per cell of
+// a 2^10-per-axis grid) except where a scene's detail is far finer than its extent; short runs
+// sort in cache, long ones by the parallel radix sort. Both phases are stable, so the result
+// equals one stable sort over all the bits in use: the same as the device's radix sort.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <mutex>
+#include <utility>
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "backend/cpu/memory.hpp"
+#include "backend/cpu/radix_sort.hpp"
+#include "core/bits.hpp"
+
+namespace hlbvh::cpu {
+
+namespace detail {
+
+/// Runs up to this long sort on the stack of the thread that finds them...
+inline constexpr std::uint32_t kStackRun = 2048;
+/// ... up to this long, in that thread's heap scratch; longer ones by the parallel sort.
+inline constexpr std::uint32_t kLocalRun = 1u << 16;
+/// Runs (and buckets) up to this long sort by insertion.
+inline constexpr std::uint32_t kInsertionRun = 16;
+
+/// Where phase 2 reads and writes: `high` holds the phase-1 items (index in the low word), in
+/// order of their high bits; a run's result goes to the same positions of `out` and `order`.
+struct RunSort {
+  const std::uint64_t* high;
+  const std::uint64_t* codes;
+  std::uint64_t* out;
+  std::uint32_t* order;
+  std::uint64_t low_mask;
+
+  [[nodiscard]] std::uint32_t index(std::uint32_t k) const { return static_cast<std::uint32_t>(high[k]); }
+  /// Writes the code that phase 1 put at position b + j to position b + k.
+  void emit(std::uint32_t b, std::uint32_t k, std::uint32_t j) const {
+    const std::uint32_t i = index(b + j);
+    out[b + k] = codes[i];
+    order[b + k] = i;
+  }
+
+  /// Sorts run [b, e) in cache; `items` and `spare` hold e - b entries each.
+  void local(std::uint32_t b, std::uint32_t e, std::uint64_t* items, std::uint64_t* spare) const {
+    const std::uint32_t m = e - b;
+    // An item: the low code bits above, the position within the run below (a unique, stable
+    // tie-break).
+    std::uint64_t varying = 0;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      items[j] = ((codes[index(b + j)] & low_mask) << 32) | j;
+      varying |= (items[j] ^ items[0]) >> 32;
+    }
+    const std::uint64_t* sorted = items;
+    if (varying != 0 && m <= kInsertionRun) {
+      core::insertion_sort(items, m);
+    } else if (varying != 0) {
+      // One counting pass over the top varying bits (about one bucket per item), then each
+      // bucket by insertion, or by std::sort where a skewed run piles many items into one
+      // bucket. A comparison sort alone costs three times as much here: its branches mispredict.
+      const int top = 63 - __builtin_clzll(varying);  // highest low-code bit that varies
+      int k = 1;
+      while (k < 11 && (1u << k) < m) ++k;
+      if (k > top + 1) k = top + 1;
+      const int shift = 32 + top + 1 - k;
+      const std::uint32_t buckets = 1u << k;
+      std::uint32_t start[(1u << 11) + 1];
+      std::fill(start, start + buckets + 1, 0u);
+      for (std::uint32_t j = 0; j < m; ++j) ++start[((items[j] >> shift) & (buckets - 1)) + 1];
+      for (std::uint32_t d = 0; d < buckets; ++d) start[d + 1] += start[d];
+      std::uint32_t cursor[1u << 11];
+      std::copy(start, start + buckets, cursor);
+      for (std::uint32_t j = 0; j < m; ++j) spare[cursor[(items[j] >> shift) & (buckets - 1)]++] = items[j];
+      for (std::uint32_t d = 0; d < buckets; ++d) {
+        const std::uint32_t size = start[d + 1] - start[d];
+        if (size > kInsertionRun)
+          std::sort(spare + start[d], spare + start[d + 1]);
+        else if (size > 1)
+          core::insertion_sort(spare + start[d], size);
+      }
+      sorted = spare;
+    }
+    for (std::uint32_t k = 0; k < m; ++k) emit(b, k, static_cast<std::uint32_t>(sorted[k]));
+  }
+
+  /// Sorts a long run [b, e) with the parallel radix sort.
+  void parallel(std::uint32_t b, std::uint32_t e, int low_bits, MemoryCounter* mem) const {
+    radix_sort_items(
+        e - b, low_bits,
+        [&](std::uint32_t j) { return ((codes[index(b + j)] & low_mask) << 32) | j; },
+        [&](std::uint32_t k, std::uint64_t it) { emit(b, k, static_cast<std::uint32_t>(it)); }, mem);
+  }
+};
+
+}  // namespace detail
+
+/// Sorts `codes` stably by their bits below end_bit (the bits above are carried): `codes` then
+/// holds the sorted codes (possibly in another buffer) and order[k] the index the k-th came from.
+inline void sort_codes(Buffer<std::uint32_t>& codes, std::uint32_t* order, std::uint32_t n, int end_bit,
+                       MemoryCounter* mem) {
+  Buffer<std::uint32_t> out(n, mem);
+  const std::uint32_t* in = codes.data();
+  std::uint32_t* o = out.data();
+  radix_sort_items(
+      n, std::min(end_bit, 32), [in](std::uint32_t i) { return std::uint64_t{in[i]} << 32 | i; },
+      [o, order](std::uint32_t k, std::uint64_t it) {
+        o[k] = static_cast<std::uint32_t>(it >> 32);
+        order[k] = static_cast<std::uint32_t>(it);
+      },
+      mem);
+  codes.swap(out);
+}
+
+inline void sort_codes(Buffer<std::uint64_t>& codes, std::uint32_t* order, std::uint32_t n, int end_bit,
+                       MemoryCounter* mem) {
+  if (n == 0) return;
+  end_bit = std::clamp(end_bit, 0, 64);
+  const int low_bits = std::max(end_bit - 32, 0);
+  const int high_bits = end_bit - low_bits;
+  const std::uint64_t high_mask = high_bits >= 32 ? 0xffffffffull : (std::uint64_t{1} << high_bits) - 1;
+  const std::uint64_t* in = codes.data();
+
+  // Phase 1: (high bits in use, index) items in the order of the high bits.
+  Buffer<std::uint64_t> high(n, mem);
+  std::uint64_t* h = high.data();
+  radix_sort_items(
+      n, high_bits, [=](std::uint32_t i) { return ((in[i] >> low_bits) & high_mask) << 32 | i; },
+      [h](std::uint32_t k, std::uint64_t it) { h[k] = it; }, mem);
+
+  // Phase 2: each run of equal high bits by its low bits. A block of positions owns the runs
+  // that start in it; runs too long to sort locally wait for the parallel sort.
+  Buffer<std::uint64_t> out(n, mem);
+  const detail::RunSort run_sort{h, in, out.data(), order, (std::uint64_t{1} << low_bits) - 1};
+  auto same_high = [h](std::uint32_t i, std::uint32_t j) { return (h[i] >> 32) == (h[j] >> 32); };
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> long_runs;
+  std::mutex long_runs_mutex;
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 1u << 14), [&](const auto& r) {
+    const detail::RunSort rs = run_sort;  // a local copy: the output stores cannot alias it
+    std::vector<std::uint64_t> scratch;   // for runs too long for the stack (rare)
+    std::uint32_t b = r.begin();
+    const std::uint32_t block_end = r.end();
+    while (b < block_end && b > 0 && same_high(b, b - 1)) ++b;  // the first run that starts here
+    while (b < block_end) {
+      std::uint32_t e = b + 1;
+      while (e < n && same_high(e, b)) ++e;
+      const std::uint32_t m = e - b;
+      if (m == 1 || low_bits == 0) {
+        for (std::uint32_t k = 0; k < m; ++k) rs.emit(b, k, k);
+      } else if (m <= detail::kStackRun) {
+        std::uint64_t items[detail::kStackRun], spare[detail::kStackRun];
+        rs.local(b, e, items, spare);
+      } else if (m <= detail::kLocalRun) {
+        if (scratch.size() < 2 * std::size_t{m}) scratch.resize(2 * std::size_t{m});
+        rs.local(b, e, scratch.data(), scratch.data() + m);
+      } else {
+        const std::lock_guard<std::mutex> lock(long_runs_mutex);
+        long_runs.emplace_back(b, e);
+      }
+      b = e;
+    }
+  });
+  for (const auto& [b, e] : long_runs) run_sort.parallel(b, e, low_bits, mem);
+  high.reset();
+  codes.swap(out);
+}
+
+}  // namespace hlbvh::cpu
