@@ -46,11 +46,15 @@ struct LayoutView {
     }
   }
 
-  /// Gives a child its place. Leaves are written at once, primitives included.
+  /// Gives a child its place. Leaves and blocks are written at once, primitives included.
   HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
     if (!core::is_leaf_ref(ref)) {
-      node_dfs[ref] = dfs;
-      node_offset[ref] = offset;
+      if (parallel[ref] == kBlockRoot) {
+        copy_block(ref, dfs, offset);
+      } else {
+        node_dfs[ref] = dfs;
+        node_offset[ref] = offset;
+      }
       return;
     }
     const std::uint32_t first = core::ref_index(ref);
@@ -59,16 +63,17 @@ struct LayoutView {
     if (dfs != core::kInvalid) out[dfs] = make_node(tree.leaf_box(first, count), offset, kLeafFlag | count);
   }
 
-  /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there.
+  /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there
+  /// (a block is only ever written by assign).
   HLBVH_HD void skip(std::uint32_t ref) const {
-    if (!core::is_leaf_ref(ref)) node_dfs[ref] = kSkip;
+    if (!core::is_leaf_ref(ref) && parallel[ref] != kBlockRoot) node_dfs[ref] = kSkip;
   }
 
   /// Writes an inner node (as a leaf if collapsed) and places its children. Returns false when
   /// nothing below needs a visit: a collapsed subtree over one sorted range writes its primitives
   /// at once, so its inside (most of the nodes the emission made) is never walked.
   HLBVH_HD bool visit(std::uint32_t id) const {
-    if (parallel[id] == kBlockRoot) return false;  // its place is known; copy_block does the rest
+    if (parallel[id] == kBlockRoot) return false;  // assign copied it
     const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
     const std::uint32_t l = tree.children[2 * id], r = tree.children[2 * id + 1];
     if (dfs == kSkip) {
@@ -96,11 +101,9 @@ struct LayoutView {
     return true;
   }
 
-  /// Copies a block to its place: child indices move by the root's output index, leaves' first
-  /// slots by the root's first slot. Under a leaf that wrote everything there is nothing to do.
-  HLBVH_HD void copy_block(std::uint32_t id) const {
-    const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
-    if (dfs == kSkip) return;
+  /// Copies a block to its place, output node `dfs` and first slot `offset`: child indices move
+  /// by the root's output index, leaves' first slots by the root's first slot.
+  HLBVH_HD void copy_block(std::uint32_t id, std::uint32_t dfs, std::uint32_t offset) const {
     const core::Subtree sub = tree.node_sub[id];
     write_prims(sub.first, sub.prims, offset);
     if (dfs == core::kInvalid) return;  // inside a collapsed top-level subtree: primitives only
@@ -147,16 +150,18 @@ constexpr int serial_walk_stack() {
   return 2 * static_cast<int>((B::kTopBlockMax > kSmallTopTask ? B::kTopBlockMax : kSmallTopTask) + kSerialBottomTask);
 }
 
+/// `grain`: level nodes per parallel task; an item may visit a whole subtree built in one
+/// thread (and copy its blocks), so levels with few but heavy items (the top's) pass 1.
 template <class B>
 void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* levels,
-                           const std::vector<std::uint32_t>& offsets) {
+                           const std::vector<std::uint32_t>& offsets, std::uint32_t grain) {
   for (std::size_t l = 0; l + 1 < offsets.size(); ++l) {
     const std::uint32_t* level = levels + offsets[l];
     be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
       const std::uint32_t id = level[i];
       if (id == core::kInvalid) return;
       if (lv.visit(id) || lv.tree.is_top(id)) lv.template visit_serial_children<serial_walk_stack<B>()>(id);
-    }, 16);  // an item may visit a whole subtree built in one thread
+    }, grain);
   }
 }
 
@@ -188,15 +193,8 @@ void finalize(B& be, BuildState<B, Key>& s) {
       lv.template visit_serial_children<serial_walk_stack<B>()>(root);
   });
   // Step: the top level, then the bottom level, each from its first level down.
-  visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets);
-  visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets);
-  // Step: every block to its place, in parallel (the blocks' roots are known by their flag).
-  if constexpr (B::kBottomBlock > 0) {
-    const std::uint8_t* parallel = s.parallel.data();
-    be.for_each(s.n - 1, [=] HLBVH_LAMBDA(std::uint32_t id) {
-      if (parallel[id] == kBlockRoot) lv.copy_block(id);
-    }, 1024);
-  }
+  visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets, 1);
+  visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets, 16);
 }
 
 }  // namespace hlbvh::pipeline
