@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "core/aabb.hpp"
+#include "core/sweep_box.hpp"
 
 #if defined(__SSE2__) && !defined(__CUDA_ARCH__)
 #include <emmintrin.h>
@@ -28,6 +29,21 @@ HLBVH_HD inline void bin_add(Bin& b, const Aabb& box, std::uint32_t weight) {
   b.box = merge(b.box, box);
   b.count += weight;
 }
+
+/// A bin whose box is in a sweep's form (core/sweep_box.hpp: on the host one min and one max per
+/// update); the same values as bin_add, since min and max are exact in any order.
+template <class Sweep>
+struct SweepBin {
+  typename Sweep::Box box;
+  std::uint32_t count;
+
+  HLBVH_HD static SweepBin empty() { return {Sweep::empty(), 0u}; }
+  HLBVH_HD void add(const typename Sweep::Box& b, std::uint32_t weight) {
+    box = Sweep::merge(box, b);
+    count += weight;
+  }
+  HLBVH_HD Bin bin() const { return {Sweep::aabb(box), count}; }
+};
 
 
 /// Maps centroids to bins along the three axes of a task's centroid bounds.

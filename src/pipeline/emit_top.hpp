@@ -102,6 +102,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     return;
   }
   constexpr std::uint32_t CH = B::kTopChunk;
+  using Sweep = typename B::Sweep;
   const int nb = s.params.sah_bins;
   // Tasks of at most this many clusters are finished by one thread.
   std::uint32_t serial_max = kSmallTopTask;
@@ -193,15 +194,18 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         const core::Bin one{v.cluster_box[c], v.cluster_prims[c]};
         for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + core::bin_index(frame, v.cluster_centroid[c], a), one);
       } else {
-        core::Bin local[3 * core::kMaxBins];
-        for (int i = 0; i < 3 * nb; ++i) local[i] = core::empty_bin();
+        // Local bins in the backend's box form (SSE on the host), merged once per chunk.
+        core::SweepBin<Sweep> local[3 * core::kMaxBins];
+        for (int i = 0; i < 3 * nb; ++i) local[i] = core::SweepBin<Sweep>::empty();
         for (std::uint32_t p = p0; p < p1; ++p) {
           const std::uint32_t c = v.perm[p];
+          const typename Sweep::Box box = Sweep::load(v.cluster_box[c]);
+          const std::uint32_t w = v.cluster_prims[c];
           int bin[3];
           core::bin_indices(frame, v.cluster_centroid[c], bin);
-          for (int a = 0; a < 3; ++a) core::bin_add(local[a * nb + bin[a]], v.cluster_box[c], v.cluster_prims[c]);
+          for (int a = 0; a < 3; ++a) local[a * nb + bin[a]].add(box, w);
         }
-        for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i]);
+        for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i].bin());
       }
     }, 1);
 

@@ -40,24 +40,16 @@ class TopBlockBuilder {
     // take turns (breaking the chain of updates through memory) and are merged after; min/max
     // and counts make the merge exact.
     using Sweep = core::DefaultSweep;
-    struct SweepBin {
-      Sweep::Box box;
-      std::uint32_t count;
-    };
+    using SweepBin = core::SweepBin<Sweep>;
     SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
-    for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin{Sweep::empty(), 0u};
+    for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
     auto bin_one = [&](SweepBin* set, std::uint32_t p) {
       const std::uint32_t c = v_.perm[p];
-      const core::Vec3 cen = v_.cluster_centroid[c];
       const Sweep::Box box = Sweep::load(v_.cluster_box[c]);
       const std::uint32_t w = v_.cluster_prims[c];
       int bin[3];
-      core::bin_indices(frame, cen, bin);
-      for (int a = 0; a < 3; ++a) {
-        SweepBin& b = set[a * nb + bin[a]];
-        b.box = Sweep::merge(b.box, box);
-        b.count += w;
-      }
+      core::bin_indices(frame, v_.cluster_centroid[c], bin);
+      for (int a = 0; a < 3; ++a) set[a * nb + bin[a]].add(box, w);
     };
     std::uint32_t p = begin;
     for (; p + 1 < end; p += 2) {
