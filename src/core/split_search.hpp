@@ -8,19 +8,21 @@
 namespace hlbvh::core {
 
 /// First index in [begin, end) whose code has `bit` set. The codes of the range are sorted and
-/// share every bit above `bit`, so those with the bit clear come first: log2(n) reads.
+/// share every bit above `bit`, so those with the bit clear come first: log2(n) reads. The
+/// search halves a window whose last candidate is always kept, with a select instead of a
+/// branch: which half holds the split is a coin toss, and a mispredicted branch per step cost
+/// more than the step.
 template <class Key>
 HLBVH_HD inline std::uint32_t find_bit_split(const Key* codes, std::uint32_t begin, std::uint32_t end,
                                              int bit) {
-  std::uint32_t lo = begin, hi = end;
-  while (lo < hi) {
-    const std::uint32_t mid = lo + (hi - lo) / 2;
-    if ((codes[mid] >> bit) & 1u)
-      hi = mid;
-    else
-      lo = mid + 1;
+  if (begin >= end) return end;
+  std::uint32_t base = begin, n = end - begin;
+  while (n > 1) {
+    const std::uint32_t half = n / 2;
+    base = ((codes[base + half] >> bit) & 1u) ? base : base + half;
+    n -= half;
   }
-  return lo;
+  return base + (((codes[base] >> bit) & 1u) ? 0u : 1u);
 }
 
 /// Where a range of sorted codes splits at the highest bit that separates it.
