@@ -87,6 +87,16 @@ HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
 #endif
 }
 
+/// Adds an item (centroid c, box, weight) to its bin on each of the three axes; `bins` holds
+/// the axes' bins one after another, `nb` each.
+template <class Sweep>
+HLBVH_HD inline void bin_item(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const Vec3& c,
+                              const typename Sweep::Box& box, std::uint32_t weight) {
+  int bin[3];
+  bin_indices(f, c, bin);
+  for (int a = 0; a < 3; ++a) bins[a * nb + bin[a]].add(box, weight);
+}
+
 /// The best boundary: left child = bins [0, bin], right child = bins (bin, bins).
 struct BinSplit {
   int axis;

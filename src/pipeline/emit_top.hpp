@@ -199,11 +199,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         for (int i = 0; i < 3 * nb; ++i) local[i] = core::SweepBin<Sweep>::empty();
         for (std::uint32_t p = p0; p < p1; ++p) {
           const std::uint32_t c = v.perm[p];
-          const typename Sweep::Box box = Sweep::load(v.cluster_box[c]);
-          const std::uint32_t w = v.cluster_prims[c];
-          int bin[3];
-          core::bin_indices(frame, v.cluster_centroid[c], bin);
-          for (int a = 0; a < 3; ++a) local[a * nb + bin[a]].add(box, w);
+          core::bin_item(local, nb, frame, v.cluster_centroid[c], Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i].bin());
       }

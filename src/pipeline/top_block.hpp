@@ -45,11 +45,7 @@ class TopBlockBuilder {
     for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
     auto bin_one = [&](SweepBin* set, std::uint32_t p) {
       const std::uint32_t c = v_.perm[p];
-      const Sweep::Box box = Sweep::load(v_.cluster_box[c]);
-      const std::uint32_t w = v_.cluster_prims[c];
-      int bin[3];
-      core::bin_indices(frame, v_.cluster_centroid[c], bin);
-      for (int a = 0; a < 3; ++a) set[a * nb + bin[a]].add(box, w);
+      core::bin_item(set, nb, frame, v_.cluster_centroid[c], Sweep::load(v_.cluster_box[c]), v_.cluster_prims[c]);
     };
     std::uint32_t p = begin;
     for (; p + 1 < end; p += 2) {

@@ -97,9 +97,21 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
       v.link(core::child_slot(id, 1), v.external[cid[b]]);
       continue;
     }
+    // Step: the cheapest split position over the three axes (ties: lower axis, lower position).
+    int best_axis = 0;
+    std::uint32_t best_pos = 0;
+    float best_cost = 0.0f;
+    Box node = Sweep::empty();
+    auto consider = [&](float cost, int a, std::uint32_t pos) {
+      if (best_pos == 0 || cost < best_cost) {
+        best_cost = cost;
+        best_axis = a;
+        best_pos = pos;
+      }
+    };
     if (f.end - f.begin == 3) {
       // Three clusters: the sweep's six costs from three single and three pair areas (a union
-      // is exact in any order), the first cheapest kept; only ord[0] matters below this node.
+      // is exact in any order), in the sweep's order and with its arithmetic.
       const std::uint32_t b0 = f.begin;
       float single[3], pair[3];  // by slot in ord[0]; pair[s]: the two clusters other than slot s
       for (std::uint32_t s = 0; s < 3; ++s) {
@@ -107,65 +119,34 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
         single[s] = Sweep::area(box[ord[0][b0 + s]], v.tree.scale);
         pair[s] = Sweep::area(Sweep::merge(box[ord[0][b0 + (s + 1) % 3]], box[ord[0][b0 + (s + 2) % 3]]), v.tree.scale);
       }
-      int best_axis = 0;
-      std::uint32_t best_pos = 0;
-      float best_cost = 0.0f;
       for (int a = 0; a < 3; ++a) {
         const std::uint8_t o0 = ord[a][b0], o1 = ord[a][b0 + 1], o2 = ord[a][b0 + 2];
-        const float cost1 = static_cast<float>(weight[o0]) * single[left[o0]] +
-                            static_cast<float>(weight[o2] + weight[o1]) * pair[left[o0]];
-        const float cost2 = static_cast<float>(weight[o0] + weight[o1]) * pair[left[o2]] +
-                            static_cast<float>(weight[o2]) * single[left[o2]];
-        if (best_pos == 0 || cost1 < best_cost) {
-          best_cost = cost1;
-          best_axis = a;
-          best_pos = 1;
-        }
-        if (cost2 < best_cost) {
-          best_cost = cost2;
-          best_axis = a;
-          best_pos = 2;
-        }
+        consider(static_cast<float>(weight[o0]) * single[left[o0]] +
+                     static_cast<float>(weight[o2] + weight[o1]) * pair[left[o0]],
+                 a, b0 + 1);
+        consider(static_cast<float>(weight[o0] + weight[o1]) * pair[left[o2]] +
+                     static_cast<float>(weight[o2]) * single[left[o2]],
+                 a, b0 + 2);
       }
-      const Box node = Sweep::merge(Sweep::merge(box[ord[0][b0]], box[ord[0][b0 + 1]]), box[ord[0][b0 + 2]]);
-      for (std::uint32_t i = 0; i < 3; ++i) left[ord[best_axis][b0 + i]] = i < best_pos ? 1 : 0;
-      std::uint32_t nl = 0, nr = best_pos;
-      for (std::uint32_t i = 0; i < 3; ++i) tmp[left[ord[0][b0 + i]] ? nl++ : nr++] = ord[0][b0 + i];
-      for (std::uint32_t i = 0; i < 3; ++i) ord[0][b0 + i] = tmp[i];
-      const std::uint32_t id = v.node_id(begin + b0 + best_pos);
-      v.link(f.slot, id);
-      v.tree.node_box[id] = Sweep::aabb(node);
-      created[nc++] = id;
-      stack[sp++] = {core::child_slot(id, 1), b0 + best_pos, f.end};
-      stack[sp++] = {core::child_slot(id, 0), b0, b0 + best_pos};
-      continue;
-    }
-    // Step: the cheapest split position over the three axes (ties: lower axis, lower position).
-    int best_axis = 0;
-    std::uint32_t best_pos = 0;
-    float best_cost = 0.0f;
-    Box node = Sweep::empty();
-    for (int a = 0; a < 3; ++a) {
-      Box acc = Sweep::empty();
-      std::uint32_t w = 0;
-      for (std::uint32_t i = f.end - 1; i > f.begin; --i) {
-        acc = Sweep::merge(acc, box[ord[a][i]]);
-        w += weight[ord[a][i]];
-        right_cost[i] = static_cast<float>(w) * Sweep::area(acc, v.tree.scale);
-      }
-      acc = Sweep::empty();
-      w = 0;
-      for (std::uint32_t i = f.begin; i + 1 < f.end; ++i) {
-        acc = Sweep::merge(acc, box[ord[a][i]]);
-        w += weight[ord[a][i]];
-        const float cost = static_cast<float>(w) * Sweep::area(acc, v.tree.scale) + right_cost[i + 1];
-        if (best_pos == 0 || cost < best_cost) {
-          best_cost = cost;
-          best_axis = a;
-          best_pos = i + 1;
+      node = Sweep::merge(Sweep::merge(box[ord[0][b0]], box[ord[0][b0 + 1]]), box[ord[0][b0 + 2]]);
+    } else {
+      for (int a = 0; a < 3; ++a) {
+        Box acc = Sweep::empty();
+        std::uint32_t w = 0;
+        for (std::uint32_t i = f.end - 1; i > f.begin; --i) {
+          acc = Sweep::merge(acc, box[ord[a][i]]);
+          w += weight[ord[a][i]];
+          right_cost[i] = static_cast<float>(w) * Sweep::area(acc, v.tree.scale);
         }
+        acc = Sweep::empty();
+        w = 0;
+        for (std::uint32_t i = f.begin; i + 1 < f.end; ++i) {
+          acc = Sweep::merge(acc, box[ord[a][i]]);
+          w += weight[ord[a][i]];
+          consider(static_cast<float>(w) * Sweep::area(acc, v.tree.scale) + right_cost[i + 1], a, i + 1);
+        }
+        if (a == 0) node = Sweep::merge(acc, box[ord[0][f.end - 1]]);
       }
-      if (a == 0) node = Sweep::merge(acc, box[ord[0][f.end - 1]]);
     }
     // Step: the other two orders follow the chosen side of each cluster, stably.
     for (std::uint32_t i = f.begin; i < f.end; ++i) left[ord[best_axis][i]] = i < best_pos ? 1 : 0;
