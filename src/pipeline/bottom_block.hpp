@@ -1,44 +1,93 @@
 // A bottom-level task built depth-first by one CPU thread, straight into output-format nodes.
 //
-// Same tree as the breadth-first emission (the same bottom_split at every node, the same SAH
-// collapse, the same depth-first order), but made in one recursive pass while the task's
-// primitives are in cache: each node is split, its children built, then its box and subtree
-// combined on the way back up; a collapsed subtree rewinds the cursor and becomes one leaf.
-// The nodes land in a scratch block with indices relative to the block (inner: children;
-// leaf: first primitive relative to the task's first sorted slot); finalize copies the block to
-// its place and adds the offsets. Used by backends with kBottomBlock > 0 (the CPU); a task's
-// block occupies scratch nodes [2 * begin, 2 * end - 1), so blocks never overlap.
+// Same tree as the breadth-first emission (the seed's split at the highest Morton bit that
+// separates a range, the same fall-backs for runs of equal codes, the same SAH collapse, the same
+// depth-first order), made in one pass from right to left while the task's primitives are in
+// cache. The tree over distinct codes is the one whose node between neighbours k and k + 1 sits
+// at the height of the highest bit where their codes differ, so a stack of finished right
+// subtrees builds it bottom-up with no search: a subtree joins the one to its right when the
+// boundary between them is lower than the boundary to its left. A run of equal codes becomes
+// one part, built by recursion as the emission does (bottom_split), right child first.
+//
+// Building right to left makes the depth-first order fall out directly: a node's left subtree is
+// finished just below its right subtree, and the node goes just below both, so the block grows
+// downward from the end of the task's scratch nodes [2 * begin, 2 * end - 1) and its root ends
+// up sub.size nodes below that end. Inner nodes store how far below that end their children
+// are; leaves store their first primitive relative to the task's first sorted slot. finalize
+// copies the block to its place: a child d below the end goes to the root's output index plus
+// sub.size - d, a leaf's first slot moves by the root's first slot (LayoutView::copy_block).
+// Used by backends with kBottomBlock > 0 (the CPU).
 #pragma once
 
 #include <cstdint>
 
 #include "hlbvh/node.hpp"
+#include "core/bits.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/bottom_split.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
 
+/// Where a task's block lies in the scratch nodes: it ends at the end of the task's region.
+HLBVH_HD inline std::size_t block_end(std::uint32_t first, std::uint32_t prims) {
+  return 2 * (static_cast<std::size_t>(first) + prims) - 1;
+}
+
 template <class Key>
 class BlockBuilder {
-  // Boxes travel up the recursion in the sweep's form (SSE on the host): the same values as
-  // core::merge and core::half_area, in fewer instructions.
+  // Boxes travel in the sweep's form (SSE on the host): the same values as core::merge and
+  // core::half_area, in fewer instructions.
   using Sweep = core::DefaultSweep;
 
  public:
-  struct Result {
+  /// A finished subtree: its box, its SAH bookkeeping, and its root's position (its lowest node).
+  struct Part {
     Sweep::Box box;
     core::Subtree sub;
+    std::uint32_t pos;
   };
 
-  BlockBuilder(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes, Node* block,
-               std::uint32_t first)
-      : tv_(tv), codes_(codes), ids_(ids), boxes_(boxes), block_(block), first_(first) {}
+  /// `block_end` is the task's block_end() in `blocks`; `first` the task's first sorted slot.
+  BlockBuilder(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes, Node* blocks,
+               std::size_t block_end, std::uint32_t first)
+      : tv_(tv), codes_(codes), ids_(ids), boxes_(boxes), end_(blocks + block_end), first_(first) {}
 
-  /// Builds [begin, end) at the cursor; returns its box and subtree. The subtree's size is the
-  /// number of block nodes it occupies. `cb` is the exact bounds of the range's centroids when
-  /// the parent learned them (it split a run of equal codes), else null.
-  Result build(std::uint32_t begin, std::uint32_t end, bool same_point, const core::Aabb* cb) {
+  /// Builds [begin, end), whose first split is `split` (as bottom_split gave it, with
+  /// `same_point` as it left it).
+  Part build_task(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point) {
+    if (same_point || codes_[begin] == codes_[end - 1]) return build_split(begin, end, split, same_point, nullptr);
+    return build_distinct(begin, end);
+  }
+
+ private:
+  /// The parts of [begin, end) from right to left: single primitives and runs of equal codes,
+  /// joined under the stack discipline described above. The codes of the range differ.
+  Part build_distinct(std::uint32_t begin, std::uint32_t end) {
+    struct Pending {
+      Part part;
+      int left_bit;  // the highest differing bit between this part and the one to its left
+    };
+    constexpr int kNone = 64;  // above every bit: nothing to the left
+    Pending stack[kNone + 1];  // left_bit strictly falls toward the top: at most one per bit
+    int sp = 0;
+    std::uint32_t i = end;
+    while (i > begin) {
+      const Key code = codes_[i - 1];
+      std::uint32_t a = i - 1;
+      while (a > begin && codes_[a - 1] == code) --a;
+      Part cur = i - a == 1 ? leaf(a, i) : build(a, i, false, nullptr);
+      const int left_bit = a > begin ? core::highest_bit(codes_[a - 1] ^ code) : kNone;
+      while (sp > 0 && stack[sp - 1].left_bit < left_bit) cur = join(cur, stack[--sp].part);
+      stack[sp++] = {cur, left_bit};
+      i = a;
+    }
+    return stack[0].part;
+  }
+
+  /// A range by recursion, the emission's way (bottom_split at every node). `cb`: the exact
+  /// centroid bounds of the range when its parent split a run of equal codes, else null.
+  Part build(std::uint32_t begin, std::uint32_t end, bool same_point, const core::Aabb* cb) {
     core::Aabb child_cb[2];
     bool have_child_cb = false;
     const std::uint32_t split = bottom_split(codes_, ids_, boxes_, begin, end, tv_.cost.max_leaf_size, same_point,
@@ -46,47 +95,51 @@ class BlockBuilder {
     return build_split(begin, end, split, same_point, have_child_cb ? child_cb : nullptr);
   }
 
-  /// The same for a range whose split is already known (`same_point` as bottom_split left it).
-  Result build_split(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point,
-                     const core::Aabb* child_cb) {
-    const std::uint32_t at = cursor_++;
-    if (split == 0) return leaf(at, begin, end);
-    // Single primitives (about half of all ranges) become leaves without a call.
-    const Result l = split - begin == 1 ? leaf(cursor_++, begin, split)
-                                        : build(begin, split, same_point, child_cb ? &child_cb[0] : nullptr);
-    const std::uint32_t right = cursor_;
-    const Result r = end - split == 1 ? leaf(cursor_++, split, end)
-                                      : build(split, end, same_point, child_cb ? &child_cb[1] : nullptr);
+  Part build_split(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point,
+                   const core::Aabb* child_cb) {
+    if (split == 0) return leaf(begin, end);
+    const Part r = end - split == 1 ? leaf(split, end) : build(split, end, same_point, child_cb ? &child_cb[1] : nullptr);
+    const Part l = split - begin == 1 ? leaf(begin, split) : build(begin, split, same_point, child_cb ? &child_cb[0] : nullptr);
+    return join(l, r);
+  }
+
+  /// A leaf over [begin, end), just below everything written so far.
+  Part leaf(std::uint32_t begin, std::uint32_t end) {
+    const std::uint32_t count = end - begin;
+    const Sweep::Box box = tv_.leaf_box<Sweep>(begin, count);
+    --cursor_;
+    write(cursor_, box, begin - first_, kLeafFlag | count);
+    return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin), cursor_};
+  }
+
+  /// The node over `l` and the part `r` just above it; `l` is the last part written. A collapsed
+  /// node becomes one leaf at the top of the pair's nodes.
+  Part join(const Part& l, const Part& r) {
     const Sweep::Box box = Sweep::merge(l.box, r.box);
     bool collapsed = false;
     const core::Subtree sub = core::combine(l.sub, r.sub, Sweep::area(box, tv_.scale), tv_.cost, collapsed);
     if (collapsed) {
-      cursor_ = at + 1;
-      write(at, box, begin - first_, kLeafFlag | (end - begin));
+      cursor_ = r.pos + r.sub.size - 1;
+      write(cursor_, box, l.sub.first - first_, kLeafFlag | sub.prims);
     } else {
-      write(at, box, at + 1, right);
+      cursor_ = l.pos - 1;
+      write(cursor_, box, 0u - l.pos, 0u - r.pos);  // distances below the end
     }
-    return {box, sub};
+    return {box, sub, cursor_};
   }
 
- private:
-  Result leaf(std::uint32_t at, std::uint32_t begin, std::uint32_t end) {
-    const std::uint32_t count = end - begin;
-    const Sweep::Box box = tv_.leaf_box<Sweep>(begin, count);
-    write(at, box, begin - first_, kLeafFlag | count);
-    return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin)};
-  }
-  void write(std::uint32_t at, const Sweep::Box& box, std::uint32_t a, std::uint32_t w) {
-    Sweep::store_node(block_ + at, box, a, w);
+  /// Positions count down from the block's end: position p is node end_[p] (p < 0, as unsigned).
+  void write(std::uint32_t p, const Sweep::Box& box, std::uint32_t a, std::uint32_t w) {
+    Sweep::store_node(end_ + static_cast<std::int32_t>(p), box, a, w);
   }
 
   const TreeView& tv_;
   const Key* codes_;
   std::uint32_t* ids_;
   core::Aabb* boxes_;
-  Node* block_;
+  Node* end_;
   std::uint32_t first_;
-  std::uint32_t cursor_ = 0;
+  std::uint32_t cursor_ = 0;  // the lowest position written (0: the end, nothing yet)
 };
 
 /// Builds a task as a block. The task's root is node split - 1 as in the breadth-first path,
@@ -99,8 +152,8 @@ inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
   if (id == core::kInvalid) return;
-  BlockBuilder<Key> b(tv, codes, ids, boxes, blocks + 2 * static_cast<std::size_t>(begin), begin);
-  const typename BlockBuilder<Key>::Result r = b.build_split(begin, end, split, sp, nullptr);
+  BlockBuilder<Key> b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
+  const typename BlockBuilder<Key>::Part r = b.build_task(begin, end, split, sp);
   tv.node_box[id] = core::DefaultSweep::aabb(r.box);
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;

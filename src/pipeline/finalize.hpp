@@ -9,6 +9,7 @@
 #include "hlbvh/node.hpp"
 #include "pipeline/bounds.hpp"
 #include "pipeline/build_state.hpp"
+#include "pipeline/bottom_block.hpp"
 #include "pipeline/bottom_split.hpp"
 #include "pipeline/top_small.hpp"
 
@@ -101,20 +102,22 @@ struct LayoutView {
     return true;
   }
 
-  /// Copies a block to its place, output node `dfs` and first slot `offset`: child indices move
-  /// by the root's output index, leaves' first slots by the root's first slot.
+  /// Copies a block to its place, output node `dfs` and first slot `offset`. Its inner nodes
+  /// store how far below the block's end their children are, and the root lies sub.size below
+  /// it (bottom_block.hpp); leaves' first slots are relative to the root's first slot.
   HLBVH_HD void copy_block(std::uint32_t id, std::uint32_t dfs, std::uint32_t offset) const {
     const core::Subtree sub = tree.node_sub[id];
     write_prims(sub.first, sub.prims, offset);
     if (dfs == core::kInvalid) return;  // inside a collapsed top-level subtree: primitives only
-    const Node* src = blocks + 2 * static_cast<std::size_t>(sub.first);
+    const Node* src = blocks + (block_end(sub.first, sub.prims) - sub.size);
+    const std::uint32_t shift = dfs + sub.size;
     for (std::uint32_t j = 0; j < sub.size; ++j) {
       Node nd = src[j];
       if (is_leaf(nd)) {
         nd.a += offset;
       } else {
-        nd.a += dfs;
-        nd.b += dfs;
+        nd.a = shift - nd.a;
+        nd.b = shift - nd.b;
       }
       out[dfs + j] = nd;
     }
