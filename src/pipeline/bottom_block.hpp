@@ -46,6 +46,7 @@ class BlockBuilder {
     Sweep::Box box;
     core::Subtree sub;
     std::uint32_t pos;
+    int left_bit;  // while pending in build_distinct: the highest differing bit to its left
   };
 
   /// `block_end` is the task's block_end() in `blocks`; `first` the task's first sorted slot.
@@ -64,12 +65,8 @@ class BlockBuilder {
   /// The parts of [begin, end) from right to left: single primitives and runs of equal codes,
   /// joined under the stack discipline described above. The codes of the range differ.
   Part build_distinct(std::uint32_t begin, std::uint32_t end) {
-    struct Pending {
-      Part part;
-      int left_bit;  // the highest differing bit between this part and the one to its left
-    };
     constexpr int kNone = 64;  // above every bit: nothing to the left
-    Pending stack[kNone + 1];  // left_bit strictly falls toward the top: at most one per bit
+    Part stack[kNone + 1];     // left_bit strictly falls toward the top: at most one per bit
     int sp = 0;
     std::uint32_t i = end;
     while (i > begin) {
@@ -78,11 +75,12 @@ class BlockBuilder {
       while (a > begin && codes_[a - 1] == code) --a;
       Part cur = i - a == 1 ? leaf(a, i) : build(a, i, false, nullptr);
       const int left_bit = a > begin ? core::highest_bit(codes_[a - 1] ^ code) : kNone;
-      while (sp > 0 && stack[sp - 1].left_bit < left_bit) cur = join(cur, stack[--sp].part);
-      stack[sp++] = {cur, left_bit};
+      while (sp > 0 && stack[sp - 1].left_bit < left_bit) cur = join(cur, stack[--sp]);
+      cur.left_bit = left_bit;
+      stack[sp++] = cur;
       i = a;
     }
-    return stack[0].part;
+    return stack[0];
   }
 
   /// A range by recursion, the emission's way (bottom_split at every node). `cb`: the exact
@@ -109,7 +107,7 @@ class BlockBuilder {
     const Sweep::Box box = tv_.leaf_box<Sweep>(begin, count);
     --cursor_;
     write(cursor_, box, begin - first_, kLeafFlag | count);
-    return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin), cursor_};
+    return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin), cursor_, 0};
   }
 
   /// The node over `l` and the part `r` just above it; `l` is the last part written. A collapsed
@@ -125,7 +123,7 @@ class BlockBuilder {
       cursor_ = l.pos - 1;
       write(cursor_, box, 0u - l.pos, 0u - r.pos);  // distances below the end
     }
-    return {box, sub, cursor_};
+    return {box, sub, cursor_, 0};
   }
 
   /// Positions count down from the block's end: position p is node end_[p] (p < 0, as unsigned).
