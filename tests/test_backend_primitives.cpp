@@ -87,6 +87,37 @@ TEST(BackendSort, WideKeysWithLongRunsOfEqualHighBitsMatchStableSort) {
   }
 }
 
+// Wide keys go through one pass over their top 11 bits in use, then buckets in cache; skewed
+// keys make buckets too long for that (partitioned again by the next bits), one whose high bits
+// are all equal (a single run, sorted by its low bits in parallel), and ordinary ones.
+TEST(BackendSort, WideKeysWithSkewedTopDigitsMatchStableSort) {
+  std::mt19937_64 rng(11);
+  const std::uint32_t n = 400001;
+  std::vector<std::uint64_t> keys(n);
+  const std::uint64_t crowded_top = 0x5a3ull << 52, same_high = 0x2b4c6d8eull << 31;
+  for (auto& k : keys) {
+    const std::uint64_t r = rng() & ((1ull << 63) - 1), kind = rng() % 10;
+    if (kind < 5) {
+      k = crowded_top | (r & ((1ull << 52) - 1));  // 200K under one top digit
+    } else if (kind < 7) {
+      k = same_high | (r & ((1ull << 31) - 1));  // 80K with equal high bits
+    } else {
+      k = r;
+    }
+  }
+  for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
+  std::vector<std::uint32_t> expected(n);
+  std::iota(expected.begin(), expected.end(), 0u);
+  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return keys[a] < keys[b]; });
+  std::vector<std::uint64_t> sorted;
+  std::vector<std::uint32_t> order;
+  sort_with_backend(keys, 63, sorted, order);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    ASSERT_EQ(order[i], expected[i]) << "at " << i;
+    ASSERT_EQ(sorted[i], keys[expected[i]]);
+  }
+}
+
 TEST(BackendSort, SkipsConstantDigitsAndStillSorts) {
   // Only the low 5 bits vary: every higher pass is skipped; and the reverse case.
   check_sort<std::uint32_t>(100000, 5, 3);

@@ -2,12 +2,13 @@
 // as the sorted codes and the index each came from.
 //
 // Codes of up to 32 bits travel in one radix-sorted item with their index. Wider codes sort in
-// two phases, at about the cost of 32-bit ones: phase 1 radix-sorts (the highest 32 bits in use,
-// index) items; phase 2 sorts every run of equal high bits by the remaining low bits, reading
-// the codes through the indices. Morton codes make the runs short (a few primitives per cell of
-// a 2^10-per-axis grid) except where a scene's detail is far finer than its extent; short runs
-// sort in cache, long ones by the parallel radix sort. Both phases are stable, so the result
-// equals one stable sort over all the bits in use: the same as the device's radix sort.
+// two phases, at about the cost of 32-bit ones: phase 1 orders (the highest 32 bits in use,
+// index) items by one most-significant-digit pass and then bucket by bucket in cache; phase 2
+// sorts every run of equal high bits by the remaining low bits, reading the codes through the
+// indices, while the bucket is in cache. Morton codes make the runs short (a few primitives per
+// cell of a 2^10-per-axis grid) except where a scene's detail is far finer than its extent;
+// short runs sort in cache, long ones by the parallel radix sort. Both phases are stable, so the
+// result equals one stable sort over all the bits in use: the same as the device's radix sort.
 #pragma once
 
 #include <algorithm>
@@ -31,6 +32,8 @@ namespace detail {
 inline constexpr std::uint32_t kStackRun = 2048;
 /// ... up to this long, in that thread's heap scratch; longer ones by the parallel sort.
 inline constexpr std::uint32_t kLocalRun = 1u << 16;
+/// The first phase of wide codes: one pass over the top this many high bits, then in cache.
+inline constexpr int kTopDigitBits = 11;
 /// Runs (and buckets) up to this long sort by insertion.
 inline constexpr std::uint32_t kInsertionRun = 16;
 
@@ -121,6 +124,43 @@ inline void sort_codes(Buffer<std::uint32_t>& codes, std::uint32_t* order, std::
   codes.swap(out);
 }
 
+/// Phase 2 over the runs of equal high bits that start in [b, block_end) of the phase-1 items
+/// (runs end by `limit`): each sorted by its low bits in this thread, or, when too long for
+/// that, handed to `long_runs` for the parallel sort. `b` is known to start a run when
+/// `run_starts_at_b`; else the items before it are read to find the first run that does.
+template <class LongRuns>
+void sort_runs(const detail::RunSort& run_sort, std::uint32_t b, std::uint32_t block_end, std::uint32_t limit,
+               bool run_starts_at_b, int low_bits, LongRuns& long_runs) {
+  const detail::RunSort rs = run_sort;  // a local copy: the output stores cannot alias it
+  const std::uint64_t* h = rs.high;
+  auto same_high = [h](std::uint32_t i, std::uint32_t j) { return (h[i] >> 32) == (h[j] >> 32); };
+  std::vector<std::uint64_t> scratch;  // for runs too long for the stack (rare)
+  if (!run_starts_at_b)
+    while (b < block_end && b > 0 && same_high(b, b - 1)) ++b;  // the first run that starts here
+  while (b < block_end) {
+    std::uint32_t e = b + 1;
+    while (e < limit && same_high(e, b)) ++e;
+    const std::uint32_t m = e - b;
+    if (m == 1 || low_bits == 0) {
+      for (std::uint32_t k = 0; k < m; ++k) rs.emit(b, k, k);
+    } else if (m <= detail::kStackRun) {
+      std::uint64_t items[detail::kStackRun], spare[detail::kStackRun];
+      rs.local(b, e, items, spare);
+    } else if (m <= detail::kLocalRun) {
+      if (scratch.size() < 2 * std::size_t{m}) scratch.resize(2 * std::size_t{m});
+      rs.local(b, e, scratch.data(), scratch.data() + m);
+    } else {
+      long_runs(b, e);
+    }
+    b = e;
+  }
+}
+
+/// Phase 1 is a most-significant-digit pass over the top 11 high bits in use (one scatter
+/// through memory instead of three LSD passes), then each bucket sorted by its other high bits
+/// in cache, and its runs sorted at once while they are there. A bucket too long for the cache
+/// is partitioned again by the next 11 bits, so skewed scenes (most items under a few top
+/// digits) still end in cache; one whose high bits are all equal is one run for phase 2.
 inline void sort_codes(Buffer<std::uint64_t>& codes, std::uint32_t* order, std::uint32_t n, int end_bit,
                        MemoryCounter* mem) {
   if (n == 0) return;
@@ -130,45 +170,65 @@ inline void sort_codes(Buffer<std::uint64_t>& codes, std::uint32_t* order, std::
   const std::uint64_t high_mask = high_bits >= 32 ? 0xffffffffull : (std::uint64_t{1} << high_bits) - 1;
   const std::uint64_t* in = codes.data();
 
-  // Phase 1: (high bits in use, index) items in the order of the high bits.
-  Buffer<std::uint64_t> high(n, mem);
+  Buffer<std::uint64_t> high(n, mem);  // the phase-1 items, (high bits in use, index)
   std::uint64_t* h = high.data();
-  radix_sort_items(
-      n, high_bits, [=](std::uint32_t i) { return ((in[i] >> low_bits) & high_mask) << 32 | i; },
-      [h](std::uint32_t k, std::uint64_t it) { h[k] = it; }, mem);
-
-  // Phase 2: each run of equal high bits by its low bits. A block of positions owns the runs
-  // that start in it; runs too long to sort locally wait for the parallel sort.
   Buffer<std::uint64_t> out(n, mem);
   const detail::RunSort run_sort{h, in, out.data(), order, (std::uint64_t{1} << low_bits) - 1};
-  auto same_high = [h](std::uint32_t i, std::uint32_t j) { return (h[i] >> 32) == (h[j] >> 32); };
+  struct Bucket {
+    std::uint32_t begin, end;
+    int shift;  // the items share every key bit at and above this bit of the item
+  };
+  std::vector<Bucket> long_buckets;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> long_runs;
-  std::mutex long_runs_mutex;
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 1u << 14), [&](const auto& r) {
-    const detail::RunSort rs = run_sort;  // a local copy: the output stores cannot alias it
-    std::vector<std::uint64_t> scratch;   // for runs too long for the stack (rare)
-    std::uint32_t b = r.begin();
-    const std::uint32_t block_end = r.end();
-    while (b < block_end && b > 0 && same_high(b, b - 1)) ++b;  // the first run that starts here
-    while (b < block_end) {
-      std::uint32_t e = b + 1;
-      while (e < n && same_high(e, b)) ++e;
-      const std::uint32_t m = e - b;
-      if (m == 1 || low_bits == 0) {
-        for (std::uint32_t k = 0; k < m; ++k) rs.emit(b, k, k);
-      } else if (m <= detail::kStackRun) {
-        std::uint64_t items[detail::kStackRun], spare[detail::kStackRun];
-        rs.local(b, e, items, spare);
-      } else if (m <= detail::kLocalRun) {
-        if (scratch.size() < 2 * std::size_t{m}) scratch.resize(2 * std::size_t{m});
-        rs.local(b, e, scratch.data(), scratch.data() + m);
-      } else {
-        const std::lock_guard<std::mutex> lock(long_runs_mutex);
-        long_runs.emplace_back(b, e);
+  std::mutex long_mutex;
+  auto add_long_run = [&](std::uint32_t b, std::uint32_t e) {
+    const std::lock_guard<std::mutex> lock(long_mutex);
+    long_runs.emplace_back(b, e);
+  };
+  // The buckets of one partition, from position `base`: in cache, or queued when long.
+  auto sort_buckets = [&](const std::vector<std::uint32_t>& start, std::uint32_t base, int shift) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, start.size() - 1), [&](const auto& r) {
+      std::vector<std::uint64_t> scratch;
+      for (std::size_t d = r.begin(); d != r.end(); ++d) {
+        const std::uint32_t b = base + start[d], e = base + start[d + 1], m = e - b;
+        if (m == 0) continue;
+        if (m > detail::kLocalRun) {
+          const std::lock_guard<std::mutex> lock(long_mutex);
+          long_buckets.push_back({b, e, shift});
+          continue;
+        }
+        std::uint64_t spare[detail::kStackRun];
+        if (m > detail::kStackRun && scratch.size() < m) scratch.resize(m);
+        sort_items_in_cache(h + b, m > detail::kStackRun ? scratch.data() : spare, m);
+        sort_runs(run_sort, b, e, e, true, low_bits, add_long_run);  // neighbours' buckets are being sorted
       }
-      b = e;
+    });
+  };
+
+  const int top_bits = std::min(high_bits, detail::kTopDigitBits);
+  const int top_shift = 32 + high_bits - top_bits;
+  sort_buckets(partition_items(
+                   n, top_shift, top_bits,
+                   [=](std::uint32_t i) { return ((in[i] >> low_bits) & high_mask) << 32 | i; }, h),
+               0, top_shift);
+  Buffer<std::uint64_t> spare;  // for partitions of long buckets
+  while (!long_buckets.empty()) {
+    const Bucket bk = long_buckets.back();
+    long_buckets.pop_back();
+    if (bk.shift <= 32) {  // every high bit equal: one run
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(bk.begin, bk.end, 1u << 14), [&](const auto& r) {
+        sort_runs(run_sort, r.begin(), r.end(), bk.end, r.begin() == bk.begin, low_bits, add_long_run);
+      });
+      continue;
     }
-  });
+    if (spare.size() == 0) spare = Buffer<std::uint64_t>(n, mem);
+    const int shift = std::max(32, bk.shift - detail::kTopDigitBits);
+    const std::uint32_t m = bk.end - bk.begin;
+    const std::vector<std::uint32_t> start = partition_items(
+        m, shift, bk.shift - shift, [h, b = bk.begin](std::uint32_t j) { return h[b + j]; }, spare.data() + bk.begin);
+    std::copy(spare.data() + bk.begin, spare.data() + bk.end, h + bk.begin);
+    sort_buckets(start, bk.begin, shift);
+  }
   for (const auto& [b, e] : long_runs) run_sort.parallel(b, e, low_bits, mem);
   high.reset();
   codes.swap(out);
