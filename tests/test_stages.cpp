@@ -35,6 +35,7 @@ class SmallBlockBackend : public cpu::Backend {
   static constexpr std::uint32_t kBottomBlock = 64;
   static constexpr std::uint32_t kTopBlockMax = 100;
   [[nodiscard]] std::uint32_t top_block_size(std::uint32_t) const { return kTopBlockMax; }
+  [[nodiscard]] std::uint32_t bottom_block_size(std::uint32_t) const { return kBottomBlock; }
 };
 
 /// Runs the stages up to (not including) the top level.

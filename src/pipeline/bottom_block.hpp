@@ -157,17 +157,18 @@ inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32
   parallel[id] = kBlockRoot;
 }
 
-/// Builds the task as a block when the backend makes blocks (kBlock > 0) and the task fits;
-/// returns whether it did. A function rather than `if constexpr` in the stage's lambda, which
-/// nvcc's extended lambdas do not allow.
+/// Builds the task as a block when the backend makes blocks (kBlock > 0) and the task has at
+/// most `block_max` primitives; returns whether it did. A function rather than `if constexpr`
+/// in the stage's lambda, which nvcc's extended lambdas do not allow.
 template <std::uint32_t kBlock, class Key>
 HLBVH_HD inline bool try_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                       Node* blocks, std::uint8_t* parallel, std::uint32_t* external,
-                                      std::uint32_t slot, std::uint32_t begin, std::uint32_t end, bool same_point) {
+                                      std::uint32_t slot, std::uint32_t begin, std::uint32_t end, bool same_point,
+                                      std::uint32_t block_max) {
   if constexpr (kBlock == 0) {
     return false;
   } else {
-    if (end - begin > kBlock) return false;
+    if (end - begin > block_max) return false;
     build_bottom_block(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
     return true;
   }

@@ -47,7 +47,11 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   allocate_nodes(be, s);
   const std::uint32_t n = s.n;
   constexpr std::uint32_t kBlock = B::kBottomBlock;
-  if constexpr (kBlock > 0) s.blocks = be.template alloc<Node>(2 * static_cast<std::size_t>(n));
+  std::uint32_t block_max = 0;
+  if constexpr (kBlock > 0) {
+    s.blocks = be.template alloc<Node>(2 * static_cast<std::size_t>(n));
+    block_max = be.bottom_block_size(n);
+  }
   Node* blocks = s.blocks.data();
   auto queue_a = be.template alloc<BottomTask>(n);
   auto queue_b = be.template alloc<BottomTask>(n);
@@ -88,7 +92,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
           if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
-                                       t.same_point != 0))
+                                       t.same_point != 0, block_max))
             return out;
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);

@@ -30,9 +30,14 @@ class Backend {
   /// Clusters per work item when the top level bins large tasks (local bins, then one merge).
   static constexpr std::uint32_t kTopChunk = 256;
   static constexpr const char* kName = "cpu";
-  /// Bottom tasks of at most this many primitives are built depth-first by one thread into
-  /// output-format blocks (pipeline/bottom_block.hpp): a block's primitives stay in cache.
-  static constexpr std::uint32_t kBottomBlock = 4096;
+  /// Bottom tasks of at most bottom_block_size() primitives are built depth-first by one thread
+  /// into output-format blocks (pipeline/bottom_block.hpp): a block's primitives stay in cache.
+  /// Large blocks save level passes; enough of them per thread keep the threads balanced.
+  static constexpr std::uint32_t kBottomBlock = 1u << 16;
+  [[nodiscard]] std::uint32_t bottom_block_size(std::uint32_t primitives) const {
+    const auto threads = static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
+    return std::clamp<std::uint32_t>(primitives / (8 * threads), 4096, kBottomBlock);
+  }
   /// Top-level tasks of at most top_block_size() clusters are built depth-first by one thread
   /// (pipeline/top_block.hpp); the level passes are only for the widest levels above them.
   static constexpr std::uint32_t kTopBlockMax = 4096;
