@@ -93,6 +93,8 @@ class BlockBuilder {
     return build_split(begin, end, split, same_point, have_child_cb ? child_cb : nullptr);
   }
 
+  /// The same for a range whose split is already known; the right child first, so that the
+  /// left one ends just below it.
   Part build_split(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point,
                    const core::Aabb* child_cb) {
     if (split == 0) return leaf(begin, end);
