@@ -4,6 +4,7 @@
 // the order in which work queues were filled, so the bytes are the same on every run.
 #pragma once
 
+#include <algorithm>
 #include <tuple>
 
 #include "hlbvh/node.hpp"
@@ -47,15 +48,12 @@ struct LayoutView {
     }
   }
 
-  /// Gives a child its place. Leaves and blocks are written at once, primitives included.
+  /// Gives a child its place. Leaves are written at once, primitives included; blocks after the
+  /// walk (copy_blocks).
   HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
     if (!core::is_leaf_ref(ref)) {
-      if (parallel[ref] == kBlockRoot) {
-        copy_block(ref, dfs, offset);
-      } else {
-        node_dfs[ref] = dfs;
-        node_offset[ref] = offset;
-      }
+      node_dfs[ref] = dfs;
+      node_offset[ref] = offset;
       return;
     }
     const std::uint32_t first = core::ref_index(ref);
@@ -65,16 +63,16 @@ struct LayoutView {
   }
 
   /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there
-  /// (a block is only ever written by assign).
+  /// (a block root so marked is not copied).
   HLBVH_HD void skip(std::uint32_t ref) const {
-    if (!core::is_leaf_ref(ref) && parallel[ref] != kBlockRoot) node_dfs[ref] = kSkip;
+    if (!core::is_leaf_ref(ref)) node_dfs[ref] = kSkip;
   }
 
   /// Writes an inner node (as a leaf if collapsed) and places its children. Returns false when
   /// nothing below needs a visit: a collapsed subtree over one sorted range writes its primitives
   /// at once, so its inside (most of the nodes the emission made) is never walked.
   HLBVH_HD bool visit(std::uint32_t id) const {
-    if (parallel[id] == kBlockRoot) return false;  // assign copied it
+    if (parallel[id] == kBlockRoot) return false;  // copied whole after the walk
     const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
     const std::uint32_t l = tree.children[2 * id], r = tree.children[2 * id + 1];
     if (dfs == kSkip) {
@@ -153,6 +151,45 @@ constexpr int serial_walk_stack() {
   return 2 * static_cast<int>((B::kTopBlockMax > kSmallTopTask ? B::kTopBlockMax : kSmallTopTask) + kSerialBottomTask);
 }
 
+/// Copies every block to the place the walk gave its root, in the order the blocks lie in the
+/// scratch nodes, a chunk of node ids at a time: the chunk's block roots are listed first, so
+/// that each block's record, source and destination are fetched a few blocks ahead (a block is
+/// a handful of cache lines, and its record and lines are otherwise dependent misses). Host
+/// only: the backends that make blocks are CPU ones.
+template <class B>
+void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
+  constexpr std::uint32_t kChunk = 4096;
+  constexpr std::uint32_t kAhead = 4;  // blocks between a prefetch and the copy
+  const std::uint32_t ids = lv.tree.top_base;  // bottom node ids are [0, top_base)
+  auto prefetch_block = [&lv](std::uint32_t id) {
+    const std::uint32_t dfs = lv.node_dfs[id];
+    if (dfs == kSkip || dfs == core::kInvalid) return;
+    const core::Subtree sub = lv.tree.node_sub[id];
+    const Node* src = lv.blocks + (block_end(sub.first, sub.prims) - sub.size);
+    for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) {  // 2 nodes a line
+      __builtin_prefetch(src + j);
+      __builtin_prefetch(lv.out + dfs + j, 1);
+    }
+  };
+  be.for_each((ids + kChunk - 1) / kChunk, [=](std::uint32_t c) {
+    std::uint32_t roots[kChunk];
+    std::uint32_t nr = 0;
+    const std::uint32_t end = std::min(ids, (c + 1) * kChunk);
+    for (std::uint32_t id = c * kChunk; id < end; ++id)
+      if (parallel[id] == kBlockRoot) roots[nr++] = id;
+    for (std::uint32_t k = 0; k < nr; ++k) {
+      if (k + 2 * kAhead < nr) {
+        __builtin_prefetch(lv.tree.node_sub + roots[k + 2 * kAhead]);
+        __builtin_prefetch(lv.node_dfs + roots[k + 2 * kAhead]);
+        __builtin_prefetch(lv.node_offset + roots[k + 2 * kAhead]);
+      }
+      if (k + kAhead < nr) prefetch_block(roots[k + kAhead]);
+      const std::uint32_t dfs = lv.node_dfs[roots[k]];
+      if (dfs != kSkip) lv.copy_block(roots[k], dfs, lv.node_offset[roots[k]]);
+    }
+  }, 1);
+}
+
 /// `grain`: level nodes per parallel task; an item may visit a whole subtree built in one
 /// thread (and copy its blocks), so levels with few but heavy items (the top's) pass 1.
 template <class B>
@@ -198,6 +235,8 @@ void finalize(B& be, BuildState<B, Key>& s) {
   // Step: the top level, then the bottom level, each from its first level down.
   visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets, 1);
   visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets, 16);
+  // Step: the blocks (backends that make them: the CPU).
+  if constexpr (B::kBottomBlock > 0) copy_blocks(be, lv, s.parallel.data());
 }
 
 }  // namespace hlbvh::pipeline
