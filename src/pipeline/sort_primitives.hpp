@@ -14,7 +14,14 @@ void sort_primitives(B& be, BuildState<B, Key>& s) {
   const core::Aabb* bx = s.boxes.data();
   const std::uint32_t* ids = s.sorted.data();
   core::Aabb* out = s.sorted_boxes.data();
-  be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t k) { out[k] = bx[ids[k]]; });
+  const std::uint32_t n = s.n;
+  be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t k) {
+#if !defined(__CUDA_ARCH__)
+    // The boxes are in input order, so these reads jump: on the host, start one 32 items ahead.
+    if (k + 32 < n) __builtin_prefetch(bx + ids[k + 32]);
+#endif
+    out[k] = bx[ids[k]];
+  });
   s.boxes.reset();
 }
 
