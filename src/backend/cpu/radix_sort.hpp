@@ -20,6 +20,66 @@
 
 namespace hlbvh::cpu {
 
+namespace detail {
+
+/// The blocks a pass splits n items into, fixed by n so that the result does not depend on the
+/// thread count; each block has its own digit counts (then offsets) in `hist`.
+struct RadixBlocks {
+  std::uint32_t n, count, per_block, buckets;
+  std::vector<std::uint32_t> hist;  // count x buckets, block-major
+
+  RadixBlocks(std::uint32_t items, int digit_bits)
+      : n(items),
+        count(std::clamp<std::uint32_t>((items + (1u << 14) - 1) >> 14, 1, 256)),  // blocks of ~16K
+        per_block((items + count - 1) / count),
+        buckets(1u << digit_bits),
+        hist(static_cast<std::size_t>(count) * buckets, 0u) {}
+  [[nodiscard]] std::uint32_t begin(std::uint32_t blk) const { return blk * per_block; }
+  [[nodiscard]] std::uint32_t end(std::uint32_t blk) const { return std::min(n, (blk + 1) * per_block); }
+  std::uint32_t* counts(std::uint32_t blk) { return hist.data() + static_cast<std::size_t>(blk) * buckets; }
+
+  /// Each block's counts of the digit (item_at(i) >> shift) & mask.
+  template <class ItemAt>
+  void count_digits(int shift, std::uint32_t mask, ItemAt item_at) {
+    tbb::parallel_for(std::uint32_t{0}, count, [&](std::uint32_t blk) {
+      std::uint32_t* h = counts(blk);
+      std::fill(h, h + buckets, 0u);
+      // A local end: the count stores could alias the members and force a reload per item.
+      const std::uint32_t e = end(blk);
+      for (std::uint32_t i = begin(blk); i < e; ++i) ++h[(item_at(i) >> shift) & mask];
+    });
+  }
+  /// The counts become offsets: digit-major, then block, so that the pass is stable. `start`,
+  /// when given, receives where each digit begins (buckets + 1 entries).
+  void offsets(std::uint32_t* start = nullptr) {
+    std::uint32_t sum = 0;
+    for (std::uint32_t d = 0; d < buckets; ++d) {
+      if (start) start[d] = sum;
+      for (std::uint32_t blk = 0; blk < count; ++blk) {
+        std::uint32_t& h = hist[static_cast<std::size_t>(blk) * buckets + d];
+        const std::uint32_t c = h;
+        h = sum;
+        sum += c;
+      }
+    }
+    if (start) start[buckets] = sum;
+  }
+  /// Hands every item to store(position, item) at its digit's next offset in its block.
+  template <class ItemAt, class Store>
+  void scatter(int shift, std::uint32_t mask, ItemAt item_at, Store store) {
+    tbb::parallel_for(std::uint32_t{0}, count, [&](std::uint32_t blk) {
+      std::uint32_t* off = counts(blk);
+      const std::uint32_t e = end(blk);
+      for (std::uint32_t i = begin(blk); i < e; ++i) {
+        const std::uint64_t it = item_at(i);
+        store(off[(it >> shift) & mask]++, it);
+      }
+    });
+  }
+};
+
+}  // namespace detail
+
 /// Sorts the items make(0), ..., make(n - 1) stably by the `bits` low bits of their high word
 /// (the bits above are carried, not sorted on) and hands the k-th of the result to put(k, item),
 /// once for every k, from any thread.
@@ -29,33 +89,27 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
   constexpr int kMaxPasses = 3;  // 32 bits of key at most
   const int passes = std::clamp((bits + 10) / 11, 0, kMaxPasses);
   const int digit_bits = passes > 0 ? (bits + passes - 1) / passes : 0;
-  const std::uint32_t buckets = 1u << digit_bits;
   int shift[kMaxPasses] = {32, 32, 32};
   std::uint32_t mask[kMaxPasses];
   for (int p = 0; p < passes; ++p) {
     shift[p] = 32 + p * digit_bits;
     mask[p] = (1u << std::min(digit_bits, bits - p * digit_bits)) - 1;  // a narrower last digit
   }
-
-  const std::uint32_t block_size = 1u << 14;  // enough blocks to balance the threads
-  const std::uint32_t blocks = std::clamp<std::uint32_t>((n + block_size - 1) / block_size, 1, 256);
-  const std::uint32_t per_block = (n + blocks - 1) / blocks;
-  std::vector<std::uint32_t> hist(static_cast<std::size_t>(blocks) * buckets, 0u);
-  auto block_end = [&](std::uint32_t blk) { return std::min(n, (blk + 1) * per_block); };
+  detail::RadixBlocks blocks(n, digit_bits);
 
   // Step: the items, the first pass's digit counts per block, and which key bits vary (where
   // the OR and the AND of all keys differ), in one pass.
   Buffer<std::uint64_t> buf_a(n, mem);
   std::uint64_t* a = buf_a.data();
-  std::vector<std::uint64_t> any(blocks, 0u), all(blocks, ~0ull);
-  tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-    std::uint32_t* h = hist.data() + static_cast<std::size_t>(blk) * buckets;
+  std::vector<std::uint64_t> any(blocks.count, 0u), all(blocks.count, ~0ull);
+  tbb::parallel_for(std::uint32_t{0}, blocks.count, [&](std::uint32_t blk) {
+    std::uint32_t* h = blocks.counts(blk);
     std::uint64_t o = 0, x = ~0ull;
     // Locals, not captures: the counter stores could alias them and force a reload per item.
-    const std::uint32_t end = block_end(blk);
+    const std::uint32_t end = blocks.end(blk);
     const int sh = shift[0];
     const std::uint32_t mk = passes > 0 ? mask[0] : 0u;
-    for (std::uint32_t i = blk * per_block; i < end; ++i) {
+    for (std::uint32_t i = blocks.begin(blk); i < end; ++i) {
       const std::uint64_t it = make(i);
       a[i] = it;
       o |= it;
@@ -66,7 +120,7 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
     all[blk] = x;
   });
   std::uint64_t or_all = 0, and_all = ~0ull;
-  for (std::uint32_t blk = 0; blk < blocks; ++blk) {
+  for (std::uint32_t blk = 0; blk < blocks.count; ++blk) {
     or_all |= any[blk];
     and_all &= all[blk];
   }
@@ -77,7 +131,7 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
     if ((varying >> shift[p]) & mask[p]) todo[ntodo++] = p;  // a pass whose digit varies
 
   if (ntodo == 0) {
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, block_size), [&](const auto& r) {
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 1u << 14), [&](const auto& r) {
       for (std::uint32_t i = r.begin(); i != r.end(); ++i) put(i, a[i]);
     });
     return;
@@ -87,46 +141,16 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
   std::uint64_t* dst = buf_b.data();
   for (int q = 0; q < ntodo; ++q) {
     const int p = todo[q];
-    // Step: the digit counts of this pass per block (the first pass has them), then the
-    // offsets: digit-major, then block, so that the pass is stable.
-    if (p != 0) {
-      tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-        std::uint32_t* h = hist.data() + static_cast<std::size_t>(blk) * buckets;
-        std::fill(h, h + buckets, 0u);
-        const std::uint64_t* in = src;
-        const std::uint32_t end = block_end(blk);
-        const int sh = shift[p];
-        const std::uint32_t mk = mask[p];
-        for (std::uint32_t i = blk * per_block; i < end; ++i) ++h[(in[i] >> sh) & mk];
-      });
-    }
-    std::uint32_t sum = 0;
-    for (std::uint32_t d = 0; d < buckets; ++d) {
-      for (std::uint32_t blk = 0; blk < blocks; ++blk) {
-        std::uint32_t& h = hist[static_cast<std::size_t>(blk) * buckets + d];
-        const std::uint32_t c = h;
-        h = sum;
-        sum += c;
-      }
-    }
-    // Step: the scatter, to the other buffer or, in the last pass, to the caller.
-    auto scatter = [&](auto store) {
-      tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-        std::uint32_t* off = hist.data() + static_cast<std::size_t>(blk) * buckets;
-        const std::uint64_t* in = src;
-        const std::uint32_t end = block_end(blk);
-        const int sh = shift[p];
-        const std::uint32_t mk = mask[p];
-        for (std::uint32_t i = blk * per_block; i < end; ++i) {
-          const std::uint64_t it = in[i];
-          store(off[(it >> sh) & mk]++, it);
-        }
-      });
-    };
+    const std::uint64_t* in = src;
+    auto item_at = [in](std::uint32_t i) { return in[i]; };
+    // Step: the digit counts of this pass per block (the first pass has them), the offsets,
+    // then the scatter, to the other buffer or, in the last pass, to the caller.
+    if (p != 0) blocks.count_digits(shift[p], mask[p], item_at);
+    blocks.offsets();
     if (q == ntodo - 1) {
-      scatter(put);
+      blocks.scatter(shift[p], mask[p], item_at, put);
     } else {
-      scatter([dst](std::uint32_t k, std::uint64_t it) { dst[k] = it; });
+      blocks.scatter(shift[p], mask[p], item_at, [dst](std::uint32_t k, std::uint64_t it) { dst[k] = it; });
       std::swap(src, dst);
     }
   }
@@ -138,38 +162,12 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
 /// bucket starts in dst (2^digit_bits + 1 entries, the last one n).
 template <class Make>
 std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit_bits, Make make, std::uint64_t* dst) {
-  const std::uint32_t buckets = 1u << digit_bits;
-  const std::uint32_t mask = buckets - 1;
-  const std::uint32_t block_size = 1u << 14;
-  const std::uint32_t blocks = std::clamp<std::uint32_t>((n + block_size - 1) / block_size, 1, 256);
-  const std::uint32_t per_block = (n + blocks - 1) / blocks;
-  auto block_end = [&](std::uint32_t blk) { return std::min(n, (blk + 1) * per_block); };
-  std::vector<std::uint32_t> hist(static_cast<std::size_t>(blocks) * buckets, 0u);
-  tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-    std::uint32_t* h = hist.data() + static_cast<std::size_t>(blk) * buckets;
-    const std::uint32_t end = block_end(blk);
-    for (std::uint32_t i = blk * per_block; i < end; ++i) ++h[(make(i) >> shift) & mask];
-  });
-  std::vector<std::uint32_t> start(buckets + 1);
-  std::uint32_t sum = 0;
-  for (std::uint32_t d = 0; d < buckets; ++d) {
-    start[d] = sum;
-    for (std::uint32_t blk = 0; blk < blocks; ++blk) {
-      std::uint32_t& h = hist[static_cast<std::size_t>(blk) * buckets + d];
-      const std::uint32_t c = h;
-      h = sum;
-      sum += c;
-    }
-  }
-  start[buckets] = sum;
-  tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-    std::uint32_t* off = hist.data() + static_cast<std::size_t>(blk) * buckets;
-    const std::uint32_t end = block_end(blk);
-    for (std::uint32_t i = blk * per_block; i < end; ++i) {
-      const std::uint64_t it = make(i);
-      dst[off[(it >> shift) & mask]++] = it;
-    }
-  });
+  detail::RadixBlocks blocks(n, digit_bits);
+  const std::uint32_t mask = blocks.buckets - 1;
+  blocks.count_digits(shift, mask, make);
+  std::vector<std::uint32_t> start(blocks.buckets + 1);
+  blocks.offsets(start.data());
+  blocks.scatter(shift, mask, make, [dst](std::uint32_t k, std::uint64_t it) { dst[k] = it; });
   return start;
 }
 
