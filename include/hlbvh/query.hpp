@@ -141,7 +141,9 @@ void occluded_boxes(const Bvh& bvh, const Ray* rays, std::size_t count, std::uin
 
 /// Nearest primitive of a box tree to each point within max_distance. `distance(point_index,
 /// prim)` returns the distance to the primitive; it must not be smaller than the distance to the
-/// primitive's box (the search prunes by box distance). `point`, u, v of the result are NaN, 0, 0.
+/// primitive's box (the search prunes by box distance) by more than float rounding (a few ulps:
+/// boxes are searched while within a relative 2^-18 of the best squared distance). `point`, u, v
+/// of the result are NaN, 0, 0.
 template <class F>
 void nearest_boxes(const Bvh& bvh, const float* points, std::size_t count, float max_distance, ClosestPoint* out,
                    F&& distance, QueryStats* stats = nullptr, const QueryOptions& options = {}) {

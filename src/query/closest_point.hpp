@@ -10,8 +10,10 @@
 //
 // Traversal: children in order of box distance; a box is pruned when its squared distance
 // exceeds the best squared distance by more than a tolerance that covers the rounding of the
-// triangle test (1e-12 of the squared size of the problem), so pruning never changes the
-// answer: smallest squared distance, then smallest primitive index.
+// triangle test (1e-12 of the squared size of the problem) and, for distances that a test
+// reports in float (a user's callback), a relative slack of a few float ulps (the test's
+// kRelativeSlack), so pruning never changes the answer: smallest squared distance, then smallest
+// primitive index.
 #pragma once
 
 #include <cstdint>
@@ -148,7 +150,9 @@ struct NearestHit {
 };
 
 /// Nearest primitive to p with squared distance <= max_d2. `test(prim, PointOnTriangle&)` fills
-/// the candidate (d2 at least) and returns false when the primitive cannot be used.
+/// the candidate (d2 at least) and returns false when the primitive cannot be used;
+/// `Test::kRelativeSlack` is how far below its box's distance, relatively, a candidate's
+/// reported squared distance may lie.
 template <class Test>
 HLBVH_HD TraceStatus trace_nearest(const Node* nodes, const std::uint32_t* prim_order, const float* p, double max_d2,
                                    PointStackEntry* stack, std::uint32_t capacity, Test& test, NearestHit& best_out,
@@ -160,6 +164,7 @@ HLBVH_HD TraceStatus trace_nearest(const Node* nodes, const std::uint32_t* prim_
   TraceCounters count = count_out;
   TraceStatus status = TraceStatus::done;
   const double tol = prune_tolerance(p, nodes[0]);
+  const double slack = 1.0 + Test::kRelativeSlack;
   std::uint32_t sp = 0;
   std::uint32_t cur = 0;
   bool more = box_distance2(p, nodes[0]) <= max_d2 + tol;
@@ -177,7 +182,8 @@ HLBVH_HD TraceStatus trace_nearest(const Node* nodes, const std::uint32_t* prim_
     } else {
       const double dl = box_distance2(p, nodes[left_child(n)]);
       const double dr = box_distance2(p, nodes[right_child(n)]);
-      const bool hl = dl <= best.d2 + tol, hr = dr <= best.d2 + tol;
+      const double reach = best.d2 * slack + tol;
+      const bool hl = dl <= reach, hr = dr <= reach;
       if (hl && hr) {
         if (sp == capacity) {
           status = TraceStatus::overflow;
@@ -196,7 +202,7 @@ HLBVH_HD TraceStatus trace_nearest(const Node* nodes, const std::uint32_t* prim_
     more = false;
     while (sp > 0) {
       const PointStackEntry e = stack[--sp];
-      if (e.d2 <= best.d2 + tol) {
+      if (e.d2 <= best.d2 * slack + tol) {
         cur = e.node;
         more = true;
         break;

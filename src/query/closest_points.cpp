@@ -32,6 +32,9 @@ void all_none(ClosestPoint* out, std::size_t count, QueryStats* stats) {
 
 // The user's distance as the traversal wants it: only the distance is known.
 struct CallbackPointTest {
+  // A float distance lies up to half an ulp below the exact one (2^-23 relative in d^2), and a
+  // user's float arithmetic adds a few ulps more: a box is searched while within 2^-18.
+  static constexpr double kRelativeSlack = 0x1p-18;
   detail::PointPrimFn fn;
   std::size_t point;
   bool operator()(std::uint32_t prim, query::PointOnTriangle& q) const {

@@ -15,6 +15,7 @@
 namespace hlbvh::query {
 
 struct TrianglePointTest {
+  static constexpr double kRelativeSlack = 0.0;  // distances in double: the tolerance covers them
   pipeline::TriangleSource mesh;
   const float* p;
   std::uint32_t* bad;
