@@ -12,6 +12,7 @@
 #include "backend/cpu/cpu_backend.hpp"
 #include "pipeline/build_params.hpp"
 #include "pipeline/run_pipeline.hpp"
+#include "support/reference_ploc.hpp"
 #include "support/scenes.hpp"
 
 namespace hlbvh {
@@ -243,59 +244,17 @@ TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
   }
 }
 
-/// Serial full-sweep SAH of a small top-level task over `list` (clusters in permutation order),
-/// whose first position is `first`.
+/// A small top-level task over `list` (clusters in permutation order), whose first position is
+/// `first`, by the reference clustering.
 std::uint32_t serial_small_top(const State& s, const std::vector<std::uint32_t>& list, std::uint32_t first,
                                std::vector<std::uint32_t>& children, std::vector<core::Aabb>& boxes) {
-  if (list.size() == 1) return s.external.data()[list[0]];
-  const core::Aabb* cbox = s.cluster_box.data();
-  float best = 0;
-  int best_axis = -1;
-  std::size_t best_pos = 0;
-  std::vector<std::uint32_t> order[3];
-  for (int a = 0; a < 3; ++a) {
-    order[a] = list;
-    std::stable_sort(order[a].begin(), order[a].end(), [&](std::uint32_t x, std::uint32_t y) {
-      return core::get(core::centroid(cbox[x]), a) < core::get(core::centroid(cbox[y]), a);
-    });
-    const std::size_t k = list.size();
-    std::vector<float> ra(k);
-    std::vector<std::uint32_t> rw(k);
-    core::Aabb acc = core::empty_box();
-    std::uint32_t w = 0;
-    for (std::size_t i = k - 1; i > 0; --i) {
-      acc = core::merge(acc, cbox[order[a][i]]);
-      w += s.cluster_prims.data()[order[a][i]];
-      ra[i] = core::half_area(acc, s.area_scale);
-      rw[i] = w;
-    }
-    acc = core::empty_box();
-    w = 0;
-    for (std::size_t i = 0; i + 1 < k; ++i) {
-      acc = core::merge(acc, cbox[order[a][i]]);
-      w += s.cluster_prims.data()[order[a][i]];
-      const float cost = static_cast<float>(w) * core::half_area(acc, s.area_scale) +
-                         static_cast<float>(rw[i + 1]) * ra[i + 1];
-      if (best_axis < 0 || cost < best) {
-        best = cost;
-        best_axis = a;
-        best_pos = i + 1;
-      }
-    }
-  }
-  std::vector<std::uint32_t> l, r;
-  for (std::uint32_t c : list) {
-    const bool is_left = std::find(order[best_axis].begin(), order[best_axis].begin() + best_pos, c) !=
-                         order[best_axis].begin() + best_pos;
-    (is_left ? l : r).push_back(c);
-  }
-  core::Aabb box = core::empty_box();
-  for (std::uint32_t c : list) box = core::merge(box, cbox[c]);
-  const std::uint32_t id = s.top_base + first + static_cast<std::uint32_t>(best_pos) - 1;
-  boxes[id - s.top_base] = box;
-  children[2 * id] = serial_small_top(s, l, first, children, boxes);
-  children[2 * id + 1] = serial_small_top(s, r, first + static_cast<std::uint32_t>(best_pos), children, boxes);
-  return id;
+  std::vector<test::ClusterItem> items;
+  for (std::uint32_t c : list) items.push_back({s.cluster_box.data()[c], s.external.data()[c]});
+  std::vector<core::Aabb> made(list.size());
+  const std::uint32_t id0 = s.top_base + first;
+  const std::uint32_t root = test::reference_ploc(items, pipeline::kTopMergeRadius, s.area_scale, id0, children, made);
+  for (std::size_t n = 0; n + 1 < list.size(); ++n) boxes[id0 - s.top_base + n] = made[n];
+  return root;
 }
 
 /// Serial binned-SAH top level over cluster positions [b, e) of `perm`, as the stage defines it.

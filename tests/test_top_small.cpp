@@ -1,6 +1,5 @@
-// The full SAH sweep of small top-level tasks: against its definition, and its SSE box
-// arithmetic (the host's) against the plain-float one (a device's), on random cluster sets,
-// byte for byte.
+// The clustering of small top-level tasks: against its definition, and its SSE box arithmetic
+// (the host's) against the plain-float one (a device's), on random cluster sets, byte for byte.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -14,6 +13,7 @@
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/top_small.hpp"
+#include "support/reference_ploc.hpp"
 
 namespace hlbvh {
 namespace {
@@ -55,6 +55,8 @@ ClusterSet random_clusters(std::uint32_t k, std::mt19937& rng) {
   return s;
 }
 
+constexpr core::AreaScale kScale{1.0f / 64.0f};
+
 struct Result {
   std::vector<std::uint32_t> perm, children, external;
   std::vector<core::Aabb> node_box;
@@ -73,7 +75,7 @@ Result run(const ClusterSet& s) {
   std::vector<std::uint32_t> leaf_count = s.leaf_count;
   const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
                                 s.sorted_boxes.data(), /*top_base=*/0u, core::CostModel{1.0f, 1.0f, 8u},
-                                core::AreaScale{1.0f / 64.0f}};
+                                kScale};
   const pipeline::TopView v{tree, r.perm.data(), s.box.data(), s.centroid.data(), s.prims.data(),
                             r.external.data(), 16};
   pipeline::build_small_top<Sweep>(v, core::external_slot(k), 0u, k);
@@ -112,80 +114,52 @@ TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
 #endif
 }
 
-/// The sweep as it is defined, without its shortcuts: at every node, each axis's clusters in
-/// centroid order (ties: the task's order on entry), every split position from the left, the
-/// cost w_l * A_l + w_r * A_r with the right sides accumulated from the end, the first cheapest
-/// split kept; the children cover the positions left and right of it.
-struct ReferenceSweep {
-  const ClusterSet& s;
-  Result& r;
-  core::AreaScale scale;
+/// The reference clustering of the task (tests/support/reference_ploc.hpp) over the same items.
+Result reference(const ClusterSet& s) {
+  const auto k = static_cast<std::uint32_t>(s.box.size());
+  Result want;
+  want.perm = s.order;
+  want.children.assign(2 * k, 0u);
+  want.external = s.external;
+  want.node_box.assign(k, core::empty_box());
+  std::vector<test::ClusterItem> items;
+  for (std::uint32_t c : s.order) items.push_back({s.box[c], s.external[c]});
+  want.external[k] = test::reference_ploc(items, pipeline::kTopMergeRadius, kScale, 0u, want.children, want.node_box);
+  return want;
+}
 
-  void build(std::vector<std::uint32_t> items, std::uint32_t pos, std::uint32_t slot) {
-    const auto m = static_cast<std::uint32_t>(items.size());
-    if (m == 1) {
-      core::store_ref(slot, r.external[s.order[items[0]]], r.children.data(), r.external.data());
-      r.perm[pos] = s.order[items[0]];
-      return;
-    }
-    std::vector<std::uint32_t> best_order;
-    std::uint32_t best_pos = 0;
-    float best_cost = 0.0f;
-    for (int a = 0; a < 3; ++a) {
-      std::vector<std::uint32_t> o = items;  // j: position on entry
-      auto key = [&](std::uint32_t j) {
-        return core::float_to_key(core::canonical_zero(core::get(s.centroid[s.order[j]], a)));
-      };
-      std::sort(o.begin(), o.end(), [&](auto x, auto y) { return key(x) != key(y) ? key(x) < key(y) : x < y; });
-      std::vector<float> right(m);
-      core::Aabb acc = core::empty_box();
-      std::uint32_t w = 0;
-      for (std::uint32_t i = m - 1; i > 0; --i) {
-        acc = core::merge(acc, s.box[s.order[o[i]]]);
-        w += s.prims[s.order[o[i]]];
-        right[i] = static_cast<float>(w) * core::half_area(acc, scale);
-      }
-      acc = core::empty_box();
-      w = 0;
-      for (std::uint32_t i = 0; i + 1 < m; ++i) {
-        acc = core::merge(acc, s.box[s.order[o[i]]]);
-        w += s.prims[s.order[o[i]]];
-        const float cost = static_cast<float>(w) * core::half_area(acc, scale) + right[i + 1];
-        if (best_order.empty() || cost < best_cost) {
-          best_cost = cost;
-          best_pos = i + 1;
-          best_order = o;
-        }
-      }
-    }
-    core::Aabb node = core::empty_box();
-    for (std::uint32_t j : items) node = core::merge(node, s.box[s.order[j]]);
-    const std::uint32_t id = pos + best_pos - 1;  // node_id with top_base 0
-    core::store_ref(slot, id, r.children.data(), r.external.data());
-    r.node_box[id] = node;
-    build({best_order.begin(), best_order.begin() + best_pos}, pos, core::child_slot(id, 0));
-    build({best_order.begin() + best_pos, best_order.end()}, pos + best_pos, core::child_slot(id, 1));
-  }
-};
-
-TEST(TopSmall, SweepBuildsTheTreeOfItsDefinition) {
+TEST(TopSmall, ClusteringBuildsTheTreeOfItsDefinition) {
   std::mt19937 rng(29);
   for (int trial = 0; trial < 400; ++trial) {
     const std::uint32_t k = 2 + rng() % (pipeline::kSmallTopTask - 1);
     const ClusterSet s = random_clusters(k, rng);
     const Result got = run<core::DefaultSweep>(s);
-    Result want;
-    want.perm.assign(k, 0u);
-    want.children.assign(2 * k, 0u);
-    want.external = s.external;
-    want.node_box.assign(k, core::empty_box());
-    std::vector<std::uint32_t> all(k);
-    for (std::uint32_t j = 0; j < k; ++j) all[j] = j;
-    ReferenceSweep{s, want, core::AreaScale{1.0f / 64.0f}}.build(all, 0u, core::external_slot(k));
-    ASSERT_EQ(want.perm, got.perm) << "trial " << trial << " k " << k;
+    const Result want = reference(s);
     ASSERT_EQ(want.children, got.children) << "trial " << trial << " k " << k;
     ASSERT_EQ(want.external, got.external) << "trial " << trial;
     ASSERT_TRUE(same_bytes(want.node_box, got.node_box)) << "trial " << trial;
+  }
+}
+
+TEST(TopSmall, EqualBoxesEverywhereStillMergeEveryPass) {
+  // Every distance ties: the lowest position wins, so the first two items of each run of
+  // radius + 1 pair up, and the task must still end with one root over all k - 1 nodes.
+  for (std::uint32_t k : {2u, 3u, 9u, 17u, pipeline::kSmallTopTask}) {
+    std::mt19937 rng(k);
+    ClusterSet s = random_clusters(k, rng);
+    for (std::uint32_t c = 0; c < k; ++c) {
+      s.box[c] = s.box[0];
+      s.centroid[c] = s.centroid[0];
+    }
+    const Result got = run<core::DefaultSweep>(s);
+    const Result want = reference(s);
+    ASSERT_EQ(want.children, got.children) << "k " << k;
+    const std::uint32_t root = got.external[k];
+    ASSERT_FALSE(core::is_leaf_ref(root));
+    ASSERT_EQ(root, k - 2) << "the root is the last node made";
+    std::uint32_t prims = 0;
+    for (std::uint32_t w : s.prims) prims += w;
+    EXPECT_EQ(got.node_sub[root].prims, prims);
   }
 }
 

@@ -2,6 +2,8 @@
 // of the seed's small tasks finished inside one block.
 #pragma once
 
+#include <cfloat>
+#include <cmath>
 #include <cstdint>
 
 #include "core/bits.hpp"
@@ -39,136 +41,220 @@ struct TopView {
   HLBVH_HD std::uint32_t node_id(std::uint32_t m) const { return tree.top_base + m - 1; }
 };
 
-/// The whole subtree of a small task in one thread, with a full-sweep SAH (every split position
-/// along each axis of the centroid-sorted clusters): better than bins at this size, and cheap,
-/// since each axis is sorted once and partitions keep the order. `Sweep` does the box arithmetic
-/// (core/sweep_box.hpp: SSE on the host, plain floats on a device; the same tree either way).
+/// Neighbours on each side, in the task's order, among which a small task's item looks for the
+/// one to merge with.
+inline constexpr std::uint32_t kTopMergeRadius = 8;
+
+/// The items of a small task's clustering and its nearest-neighbour pass, in plain box form
+/// (any device). Each pair is evaluated once for both of its items; an item meets its candidates
+/// in increasing position, so the strict comparison keeps the lowest on ties.
+template <class Sweep>
+struct SmallTopItems {
+  using Box = typename Sweep::Box;
+  Box box[kSmallTopTask];
+  float own[kSmallTopTask];  // half of the item's half area: a distance subtracts both items'
+  std::uint32_t ref[kSmallTopTask];
+  std::uint32_t nearest[kSmallTopTask];
+
+  HLBVH_HD void set(std::uint32_t j, const Box& b, std::uint32_t r, core::AreaScale s) {
+    box[j] = b;
+    own[j] = 0.5f * Sweep::area(b, s);
+    ref[j] = r;
+  }
+  HLBVH_HD void move(std::uint32_t to, std::uint32_t from) {
+    box[to] = box[from];
+    own[to] = own[from];
+    ref[to] = ref[from];
+  }
+  HLBVH_HD void close(std::uint32_t) {}
+  HLBVH_HD void find_nearest(std::uint32_t n, core::AreaScale s) {
+    float best[kSmallTopTask];
+    for (std::uint32_t i = 0; i < n; ++i) best[i] = FLT_MAX;
+    for (std::uint32_t i = 0; i + 1 < n; ++i) {
+      const std::uint32_t last = i + kTopMergeRadius < n - 1 ? i + kTopMergeRadius : n - 1;
+      for (std::uint32_t j = i + 1; j <= last; ++j) {
+        // The sum of the own halves commutes: the same distance from either side.
+        const float d = Sweep::area(Sweep::merge(box[i], box[j]), s) - (own[i] + own[j]);
+        if (d < best[i]) {
+          best[i] = d;
+          nearest[i] = j;
+        }
+        if (d < best[j]) {
+          best[j] = d;
+          nearest[j] = i;
+        }
+      }
+    }
+  }
+};
+
+#if HLBVH_SIMD_SWEEP
+/// The host's form: the pass evaluates an item against its kTopMergeRadius right neighbours in
+/// two SSE vectors of four, from halved coordinates kept one array per axis (min and max commute
+/// with halving, so hi/2 - lo/2 of the union is exactly the plain form's), branch-free for the
+/// neighbours' side. Positions past the last item are padding whose own half is -inf: their
+/// distance is +inf and never wins.
+template <>
+struct SmallTopItems<core::SimdSweep> {
+  using Box = core::SimdSweep::Box;
+  static constexpr std::uint32_t kPad = kTopMergeRadius;
+  static constexpr std::uint32_t kLen = kSmallTopTask + kPad;
+  static_assert(kTopMergeRadius == 8, "the pass is written for two vectors of four neighbours");
+  Box box[kSmallTopTask];
+  alignas(16) float lo[3][kLen];
+  alignas(16) float hi[3][kLen];
+  alignas(16) float own[kLen];
+  alignas(16) float best[kLen];
+  alignas(16) std::int32_t near[kLen];
+  std::uint32_t ref[kSmallTopTask];
+  std::uint32_t nearest[kSmallTopTask];
+
+  void set(std::uint32_t j, const Box& b, std::uint32_t r, core::AreaScale s) {
+    box[j] = b;
+    alignas(16) float l[4], h[4];
+    _mm_store_ps(l, _mm_mul_ps(b.lo, _mm_set1_ps(0.5f)));
+    _mm_store_ps(h, _mm_mul_ps(b.hi, _mm_set1_ps(0.5f)));
+    for (int a = 0; a < 3; ++a) {
+      lo[a][j] = l[a];
+      hi[a][j] = h[a];
+    }
+    own[j] = 0.5f * core::SimdSweep::area(b, s);
+    ref[j] = r;
+  }
+  void move(std::uint32_t to, std::uint32_t from) {
+    box[to] = box[from];
+    for (int a = 0; a < 3; ++a) {
+      lo[a][to] = lo[a][from];
+      hi[a][to] = hi[a][from];
+    }
+    own[to] = own[from];
+    ref[to] = ref[from];
+  }
+  /// Pads the positions after the first n.
+  void close(std::uint32_t n) {
+    for (std::uint32_t j = n; j < n + kPad; ++j) {
+      for (int a = 0; a < 3; ++a) lo[a][j] = hi[a][j] = 0.0f;
+      own[j] = -INFINITY;
+    }
+  }
+  void find_nearest(std::uint32_t n, core::AreaScale s) {
+    for (std::uint32_t i = 0; i < n + kPad; ++i) best[i] = FLT_MAX;
+    const __m128 scale = _mm_set1_ps(s.inv_scale);
+    for (std::uint32_t i = 0; i + 1 < n; ++i) {
+      const __m128 lx = _mm_set1_ps(lo[0][i]), ly = _mm_set1_ps(lo[1][i]), lz = _mm_set1_ps(lo[2][i]);
+      const __m128 hx = _mm_set1_ps(hi[0][i]), hy = _mm_set1_ps(hi[1][i]), hz = _mm_set1_ps(hi[2][i]);
+      const __m128 oi = _mm_set1_ps(own[i]);
+      const __m128i vi = _mm_set1_epi32(static_cast<std::int32_t>(i));
+      __m128 dmin = _mm_set1_ps(INFINITY);
+      __m128i jmin = _mm_setzero_si128();
+      for (std::uint32_t j0 = i + 1; j0 < i + 1 + kPad; j0 += 4) {
+        const __m128 ex = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi[0] + j0), hx), _mm_min_ps(_mm_loadu_ps(lo[0] + j0), lx)), scale);
+        const __m128 ey = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi[1] + j0), hy), _mm_min_ps(_mm_loadu_ps(lo[1] + j0), ly)), scale);
+        const __m128 ez = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi[2] + j0), hz), _mm_min_ps(_mm_loadu_ps(lo[2] + j0), lz)), scale);
+        const __m128 area = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ey), _mm_mul_ps(ey, ez)), _mm_mul_ps(ez, ex));
+        const __m128 d = _mm_sub_ps(area, _mm_add_ps(oi, _mm_loadu_ps(own + j0)));
+        // The neighbours' side: each lane is another neighbour.
+        const __m128 bj = _mm_loadu_ps(best + j0);
+        const __m128 win = _mm_cmplt_ps(d, bj);
+        _mm_storeu_ps(best + j0, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, bj)));
+        const __m128i wi = _mm_castps_si128(win);
+        const __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(near + j0));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(near + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
+        // This item's side, lane by lane: the second vector's neighbours lie further, so it
+        // replaces a lane only when strictly nearer.
+        const __m128 closer = _mm_cmplt_ps(d, dmin);
+        const __m128i ci = _mm_castps_si128(closer);
+        const __m128i jv = _mm_add_epi32(_mm_set1_epi32(static_cast<std::int32_t>(j0)), _mm_setr_epi32(0, 1, 2, 3));
+        dmin = _mm_or_ps(_mm_and_ps(closer, d), _mm_andnot_ps(closer, dmin));
+        jmin = _mm_or_si128(_mm_and_si128(ci, jv), _mm_andnot_si128(ci, jmin));
+      }
+      // Across the lanes: the smallest distance, the lowest position on ties; the left
+      // neighbours found earlier (in best[i]) lie lower still.
+      alignas(16) float dl[4];
+      alignas(16) std::int32_t jl[4];
+      _mm_store_ps(dl, dmin);
+      _mm_store_si128(reinterpret_cast<__m128i*>(jl), jmin);
+      float b = best[i];
+      std::int32_t bj = near[i];
+      bool left = true;
+      for (int l = 0; l < 4; ++l) {
+        if (dl[l] < b || (dl[l] == b && !left && jl[l] < bj)) {
+          b = dl[l];
+          bj = jl[l];
+          left = false;
+        }
+      }
+      best[i] = b;
+      near[i] = bj;
+    }
+    for (std::uint32_t i = 0; i < n; ++i) nearest[i] = static_cast<std::uint32_t>(near[i]);
+  }
+};
+#endif
+
+/// The whole subtree of a small task in one thread, by locally-ordered clustering (PLOC, Meister
+/// and Bittner 2018) of its clusters, which arrive in Morton order (the level passes partition
+/// stably): every pass, each item finds the nearest of the kTopMergeRadius items on either side,
+/// mutual nearest pairs merge into a node at the lower position, and the survivors close up in
+/// order. Nearest means the smallest growth of the union's half area over the mean of the two
+/// half areas (plain PLOC takes the union's area; this form measured 1-3% lower SAH on most
+/// scenes, docs/PERFORMANCE.md change 49). Ties go to the lower position, a total order on the
+/// pairs, so the closest pair of a pass is mutual and every pass merges. At this size merging
+/// bottom-up costs less SAH than the top-down sweep's greedy cuts did on most scenes (ibid.),
+/// and fewer instructions. `Sweep` does the box arithmetic (core/sweep_box.hpp: SSE on the
+/// host, plain floats on a device; the same tree).
 template <class Sweep = core::DefaultSweep>
 HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::uint32_t begin,
                                      std::uint32_t end) {
   using Box = typename Sweep::Box;
-  constexpr std::uint32_t K = kSmallTopTask;
-  const std::uint32_t k = end - begin;
-  std::uint32_t cid[K], weight[K];
-  Box box[K];
-  core::Vec3 cen[K];
-  std::uint8_t ord[3][K], tmp[K], left[K];
-  for (std::uint32_t j = 0; j < k; ++j) {
-    cid[j] = v.perm[begin + j];
-    box[j] = Sweep::load(v.cluster_box[cid[j]]);
-    cen[j] = v.cluster_centroid[cid[j]];
-    weight[j] = v.cluster_prims[cid[j]];
+  std::uint32_t n = end - begin;
+  if (n == 1) {
+    v.link(slot, v.external[v.perm[begin]]);
+    return;
   }
-  // Step: sort the clusters along each axis; ties keep the permutation order. An item is the
-  // centroid coordinate as an order-preserving integer (-0 made +0, so that it ties with +0 as
-  // in a float comparison) above the position j: unique integers, compared without indirection.
-  // Insertion sort: the permutation is close to Morton order, so few items move far.
-  for (int a = 0; a < 3; ++a) {
-    std::uint64_t item[K];
-    for (std::uint32_t j = 0; j < k; ++j)
-      item[j] = std::uint64_t{core::float_to_key(core::canonical_zero(core::get(cen[j], a)))} << 32 | j;
-    core::insertion_sort(item, k);
-    for (std::uint32_t j = 0; j < k; ++j) ord[a][j] = static_cast<std::uint8_t>(item[j]);
+  SmallTopItems<Sweep> items;
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const std::uint32_t c = v.perm[begin + j];
+    items.set(j, Sweep::load(v.cluster_box[c]), v.external[c], v.tree.scale);
   }
-
-  struct Frame {
-    std::uint32_t slot, begin, end;  // range of positions in the sorted orders
-  };
-  Frame stack[K];
-  std::uint32_t created[K];
-  float right_cost[K];  // weight times half area of the clusters at and after a position
-  int sp = 0, nc = 0;
-  stack[sp++] = {slot, 0u, k};
-  while (sp > 0) {
-    const Frame f = stack[--sp];
-    if (f.end - f.begin == 1) {
-      v.link(f.slot, v.external[cid[ord[0][f.begin]]]);
-      continue;
-    }
-    if (f.end - f.begin == 2) {
-      // Every axis makes the same two children at the same cost (a sum of the same two
-      // products), so the sweep would keep the first: axis 0, whose order ord[0] is.
-      const std::uint8_t a = ord[0][f.begin], b = ord[0][f.begin + 1];
-      const std::uint32_t id = v.node_id(begin + f.begin + 1);
-      v.link(f.slot, id);
-      v.tree.node_box[id] = Sweep::aabb(Sweep::merge(box[a], box[b]));
-      created[nc++] = id;
-      v.link(core::child_slot(id, 0), v.external[cid[a]]);
-      v.link(core::child_slot(id, 1), v.external[cid[b]]);
-      continue;
-    }
-    // Step: the cheapest split position over the three axes (ties: lower axis, lower position).
-    int best_axis = 0;
-    std::uint32_t best_pos = 0;
-    float best_cost = 0.0f;
-    Box node = Sweep::empty();
-    auto consider = [&](float cost, int a, std::uint32_t pos) {
-      if (best_pos == 0 || cost < best_cost) {
-        best_cost = cost;
-        best_axis = a;
-        best_pos = pos;
-      }
+  items.close(n);
+  // Nodes are numbered in the order they are made, inside the task's range of top node ids.
+  std::uint32_t next_id = v.node_id(begin + 1);
+  while (n > 1) {
+    items.find_nearest(n, v.tree.scale);
+    // Step: mutual pairs become nodes at the lower position; the items close up in place (the
+    // write position never passes the read one, and a pair's upper item is read before then).
+    auto make_node = [&](std::uint32_t i, std::uint32_t j, std::uint32_t at) {
+      const std::uint32_t id = next_id++;
+      const Box merged = Sweep::merge(items.box[i], items.box[j]);
+      v.tree.children[2 * id] = items.ref[i];
+      v.tree.children[2 * id + 1] = items.ref[j];
+      v.tree.node_box[id] = Sweep::aabb(merged);
+      v.tree.update(id, false);  // its children are complete: they were made before it
+      items.set(at, merged, id, v.tree.scale);
     };
-    if (f.end - f.begin == 3) {
-      // Three clusters: the sweep's six costs from three single and three pair areas (a union
-      // is exact in any order), in the sweep's order and with its arithmetic.
-      const std::uint32_t b0 = f.begin;
-      float single[3], pair[3];  // by slot in ord[0]; pair[s]: the two clusters other than slot s
-      for (std::uint32_t s = 0; s < 3; ++s) {
-        left[ord[0][b0 + s]] = static_cast<std::uint8_t>(s);
-        single[s] = Sweep::area(box[ord[0][b0 + s]], v.tree.scale);
-        pair[s] = Sweep::area(Sweep::merge(box[ord[0][b0 + (s + 1) % 3]], box[ord[0][b0 + (s + 2) % 3]]), v.tree.scale);
+    std::uint32_t w = 0;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const std::uint32_t j = items.nearest[i];
+      if (items.nearest[j] == i) {
+        if (j < i) continue;
+        make_node(i, j, w);
+      } else if (w != i) {
+        items.move(w, i);
       }
-      for (int a = 0; a < 3; ++a) {
-        const std::uint8_t o0 = ord[a][b0], o1 = ord[a][b0 + 1], o2 = ord[a][b0 + 2];
-        consider(static_cast<float>(weight[o0]) * single[left[o0]] +
-                     static_cast<float>(weight[o2] + weight[o1]) * pair[left[o0]],
-                 a, b0 + 1);
-        consider(static_cast<float>(weight[o0] + weight[o1]) * pair[left[o2]] +
-                     static_cast<float>(weight[o2]) * single[left[o2]],
-                 a, b0 + 2);
-      }
-      node = Sweep::merge(Sweep::merge(box[ord[0][b0]], box[ord[0][b0 + 1]]), box[ord[0][b0 + 2]]);
-    } else {
-      for (int a = 0; a < 3; ++a) {
-        Box acc = Sweep::empty();
-        std::uint32_t w = 0;
-        for (std::uint32_t i = f.end - 1; i > f.begin; --i) {
-          acc = Sweep::merge(acc, box[ord[a][i]]);
-          w += weight[ord[a][i]];
-          right_cost[i] = static_cast<float>(w) * Sweep::area(acc, v.tree.scale);
-        }
-        acc = Sweep::empty();
-        w = 0;
-        for (std::uint32_t i = f.begin; i + 1 < f.end; ++i) {
-          acc = Sweep::merge(acc, box[ord[a][i]]);
-          w += weight[ord[a][i]];
-          consider(static_cast<float>(w) * Sweep::area(acc, v.tree.scale) + right_cost[i + 1], a, i + 1);
-        }
-        if (a == 0) node = Sweep::merge(acc, box[ord[0][f.end - 1]]);
-      }
+      ++w;
     }
-    // Step: the other two orders follow the chosen side of each cluster, stably.
-    for (std::uint32_t i = f.begin; i < f.end; ++i) left[ord[best_axis][i]] = i < best_pos ? 1 : 0;
-    for (int a = 0; a < 3; ++a) {
-      if (a == best_axis) continue;
-      std::uint32_t nl = 0, nr = best_pos - f.begin;
-      for (std::uint32_t i = f.begin; i < f.end; ++i) {
-        const std::uint8_t j = ord[a][i];
-        tmp[left[j] ? nl++ : nr++] = j;
-      }
-      for (std::uint32_t i = f.begin; i < f.end; ++i) ord[a][i] = tmp[i - f.begin];
+    if (w == n) {
+      // Unreachable while distances are finite (the closest pair is mutual); should a box ever
+      // break that, the first two merge, so the task still ends.
+      make_node(0, 1, 0);
+      for (std::uint32_t i = 2; i < n; ++i) items.move(i - 1, i);
+      w = n - 1;
     }
-    const std::uint32_t id = v.node_id(begin + best_pos);
-    v.link(f.slot, id);
-    v.tree.node_box[id] = Sweep::aabb(node);
-    created[nc++] = id;
-    stack[sp++] = {core::child_slot(id, 1), best_pos, f.end};
-    stack[sp++] = {core::child_slot(id, 0), f.begin, best_pos};
+    n = w;
+    items.close(n);
   }
-  // Step: the final order of the clusters, and subtrees bottom-up (children come after parents).
-  for (std::uint32_t j = 0; j < k; ++j) v.perm[begin + j] = cid[ord[0][j]];
-  for (int j = nc - 1; j >= 0; --j) v.tree.update(created[j], false);
+  v.link(slot, items.ref[0]);
 }
 
 }  // namespace hlbvh::pipeline
