@@ -2,8 +2,8 @@
 // (same bins, same boundary, same stable partition, same children's centroid bounds), recursed
 // in one thread instead of one level pass per depth. The bins are exact (min/max and integer
 // counts), so the tree is the one the level passes build, byte for byte. Used by backends whose
-// top_block_size() says which tasks are small enough (the CPU); small tasks still get the full
-// sweep of top_small.hpp.
+// top_block_size() says which tasks are small enough (the CPU); small tasks still get the
+// clustering of top_small.hpp.
 #pragma once
 
 #include <cstdint>
@@ -95,7 +95,7 @@ class TopBlockBuilder {
 };
 
 /// A task one thread finishes: depth-first binned SAH where the backend has top blocks
-/// (kTopBlockMax > 0), else the full sweep of a small task. A function rather than
+/// (kTopBlockMax > 0), else the clustering of a small task. A function rather than
 /// `if constexpr` in the stage's lambda, which nvcc's extended lambdas do not allow.
 template <std::uint32_t kTopBlockMax>
 HLBVH_HD inline void build_serial_top(const TopView& v, std::uint32_t* tmp, const TopTask& t) {
