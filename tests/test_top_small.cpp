@@ -63,8 +63,8 @@ struct Result {
   std::vector<core::Subtree> node_sub;
 };
 
-template <class Sweep>
-Result run(const ClusterSet& s) {
+/// A task's output before it is built: no nodes yet, the clusters as they arrive.
+Result unbuilt(const ClusterSet& s) {
   const auto k = static_cast<std::uint32_t>(s.box.size());
   Result r;
   r.perm = s.order;
@@ -72,6 +72,13 @@ Result run(const ClusterSet& s) {
   r.external = s.external;
   r.node_box.assign(k, core::empty_box());
   r.node_sub.assign(k, core::Subtree{0.0f, 0u, 0u, 0u});
+  return r;
+}
+
+template <class Sweep>
+Result run(const ClusterSet& s) {
+  const auto k = static_cast<std::uint32_t>(s.box.size());
+  Result r = unbuilt(s);
   std::vector<std::uint32_t> leaf_count = s.leaf_count;
   const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
                                 s.sorted_boxes.data(), /*top_base=*/0u, core::CostModel{1.0f, 1.0f, 8u},
@@ -117,11 +124,7 @@ TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
 /// The reference clustering of the task (tests/support/reference_ploc.hpp) over the same items.
 Result reference(const ClusterSet& s) {
   const auto k = static_cast<std::uint32_t>(s.box.size());
-  Result want;
-  want.perm = s.order;
-  want.children.assign(2 * k, 0u);
-  want.external = s.external;
-  want.node_box.assign(k, core::empty_box());
+  Result want = unbuilt(s);
   std::vector<test::ClusterItem> items;
   for (std::uint32_t c : s.order) items.push_back({s.box[c], s.external[c]});
   want.external[k] = test::reference_ploc(items, pipeline::kTopMergeRadius, kScale, 0u, want.children, want.node_box);

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdint>
 
-#include "core/bits.hpp"
 #include "core/refs.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
@@ -105,9 +104,8 @@ struct SmallTopItems<core::SimdSweep> {
   alignas(16) float hi[3][kLen];
   alignas(16) float own[kLen];
   alignas(16) float best[kLen];
-  alignas(16) std::int32_t near[kLen];
+  alignas(16) std::uint32_t nearest[kLen];
   std::uint32_t ref[kSmallTopTask];
-  std::uint32_t nearest[kSmallTopTask];
 
   void set(std::uint32_t j, const Box& b, std::uint32_t r, core::AreaScale s) {
     box[j] = b;
@@ -158,8 +156,8 @@ struct SmallTopItems<core::SimdSweep> {
         const __m128 win = _mm_cmplt_ps(d, bj);
         _mm_storeu_ps(best + j0, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, bj)));
         const __m128i wi = _mm_castps_si128(win);
-        const __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(near + j0));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(near + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
+        const __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nearest + j0));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
         // This item's side, lane by lane: the second vector's neighbours lie further, so it
         // replaces a lane only when strictly nearer.
         const __m128 closer = _mm_cmplt_ps(d, dmin);
@@ -171,11 +169,11 @@ struct SmallTopItems<core::SimdSweep> {
       // Across the lanes: the smallest distance, the lowest position on ties; the left
       // neighbours found earlier (in best[i]) lie lower still.
       alignas(16) float dl[4];
-      alignas(16) std::int32_t jl[4];
+      alignas(16) std::uint32_t jl[4];
       _mm_store_ps(dl, dmin);
       _mm_store_si128(reinterpret_cast<__m128i*>(jl), jmin);
       float b = best[i];
-      std::int32_t bj = near[i];
+      std::uint32_t bj = nearest[i];
       bool left = true;
       for (int l = 0; l < 4; ++l) {
         if (dl[l] < b || (dl[l] == b && !left && jl[l] < bj)) {
@@ -185,9 +183,8 @@ struct SmallTopItems<core::SimdSweep> {
         }
       }
       best[i] = b;
-      near[i] = bj;
+      nearest[i] = bj;
     }
-    for (std::uint32_t i = 0; i < n; ++i) nearest[i] = static_cast<std::uint32_t>(near[i]);
   }
 };
 #endif

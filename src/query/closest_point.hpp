@@ -164,7 +164,7 @@ HLBVH_HD TraceStatus trace_nearest(const Node* nodes, const std::uint32_t* prim_
   TraceCounters count = count_out;
   TraceStatus status = TraceStatus::done;
   const double tol = prune_tolerance(p, nodes[0]);
-  const double slack = 1.0 + Test::kRelativeSlack;
+  constexpr double slack = 1.0 + Test::kRelativeSlack;  // 1 for exact tests: folded away
   std::uint32_t sp = 0;
   std::uint32_t cur = 0;
   bool more = box_distance2(p, nodes[0]) <= max_d2 + tol;
