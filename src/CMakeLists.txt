@@ -9,6 +9,7 @@ add_library(hlbvh
   bvh/sah_cost.cpp
   bvh/tree_shape.cpp
   bvh/file_format.cpp
+  bvh/output_allocator.cpp
   query/intersect.cpp
   query/closest_points.cpp
   query/overlaps.cpp

@@ -64,7 +64,7 @@ TEST(BuildErrors, OneTriangleIsOneLeaf) {
   ASSERT_EQ(bvh.nodes.size(), 1u);
   EXPECT_TRUE(is_leaf(bvh.nodes[0]));
   EXPECT_EQ(leaf_count(bvh.nodes[0]), 1u);
-  EXPECT_EQ(bvh.prim_order, std::vector<std::uint32_t>{0});
+  EXPECT_EQ(bvh.prim_order, OutputVector<std::uint32_t>{0});
 }
 
 TEST(BuildErrors, DegenerateTrianglesAreKept) {
@@ -125,6 +125,20 @@ TEST(BuildErrors, LeafSizeBoundHoldsForManyPrimitivesAtOnePoint) {
     for (const Node& n : bvh.nodes)
       if (is_leaf(n)) ASSERT_LE(leaf_count(n), static_cast<std::uint32_t>(leaf));
   }
+}
+
+// The output arrays skip only the zero-fill of `resize`: values given are still written, and
+// memory that cannot be had is an OutOfMemory error, not an abort.
+TEST(BuildErrors, OutputArraysKeepGivenValuesAndReportExhaustion) {
+  OutputVector<std::uint32_t> v(5, 7u);
+  v.resize(8, 9u);
+  EXPECT_EQ(v, (OutputVector<std::uint32_t>{7, 7, 7, 7, 7, 9, 9, 9}));
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % 64, 0u);
+  OutputVector<std::uint32_t> copy = v;
+  copy.push_back(1);
+  EXPECT_EQ(copy.size(), 9u);
+  EXPECT_EQ(copy[8], 1u);
+  EXPECT_THROW((void)OutputAllocator<Node>().allocate(std::size_t{1} << 56), OutOfMemory);
 }
 
 }  // namespace

@@ -36,13 +36,13 @@ test::Scene moved(const test::Scene& s, float amount, std::uint32_t seed) {
 }
 
 // The same node bytes (memcmp wants non-null pointers even for 0 bytes: empty trees apart).
-bool same_nodes(const std::vector<Node>& a, const std::vector<Node>& b) {
+bool same_nodes(const OutputVector<Node>& a, const OutputVector<Node>& b) {
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(Node)) == 0);
 }
 
 // Boxes computed top-down recursively, the obvious way, to compare with the refit's.
 void expect_boxes_are_tight(const Bvh& bvh, const test::Scene& s) {
-  std::vector<Node> want = bvh.nodes;
+  OutputVector<Node> want = bvh.nodes;
   for (std::size_t i = want.size(); i-- > 0;) {
     Node& n = want[i];
     float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
@@ -79,8 +79,8 @@ TEST(Refit, MovedScenesValidateAndQueriesMatchBruteForce) {
   for (const test::Scene& s : test::property_scenes(200, 555)) {
     SCOPED_TRACE(s.name);
     Bvh bvh = build(s.view());
-    const std::vector<Node> before = bvh.nodes;
-    const std::vector<std::uint32_t> order = bvh.prim_order;
+    const OutputVector<Node> before = bvh.nodes;
+    const OutputVector<std::uint32_t> order = bvh.prim_order;
     const test::Scene m = moved(s, 0.2f, ++seed);
     refit(bvh, m.view());
     const ValidationResult v = validate(bvh, m.view());

@@ -193,7 +193,7 @@ TEST(Sweep, OneTriangleIsOneLeaf) {
   EXPECT_TRUE(is_leaf(bvh.nodes[0]));
   EXPECT_EQ(leaf_first(bvh.nodes[0]), 0u);
   EXPECT_EQ(leaf_count(bvh.nodes[0]), 1u);
-  EXPECT_EQ(bvh.prim_order, std::vector<std::uint32_t>{0});
+  EXPECT_EQ(bvh.prim_order, OutputVector<std::uint32_t>{0});
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(bvh.nodes[0].lo[k], std::min({s.vertices[k], s.vertices[3 + k], s.vertices[6 + k]}));
     EXPECT_EQ(bvh.nodes[0].hi[k], std::max({s.vertices[k], s.vertices[3 + k], s.vertices[6 + k]}));

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "hlbvh/node.hpp"
+#include "hlbvh/output_allocator.hpp"
 
 namespace hlbvh {
 
@@ -27,8 +28,8 @@ struct BuildStats {
 
 /// A bounding volume hierarchy in the output format of docs/FORMAT.md.
 struct Bvh {
-  std::vector<Node> nodes;               ///< depth-first, root at 0; empty when no primitive is valid
-  std::vector<std::uint32_t> prim_order; ///< input primitive index of each leaf slot
+  OutputVector<Node> nodes;               ///< depth-first, root at 0; empty when no primitive is valid
+  OutputVector<std::uint32_t> prim_order; ///< input primitive index of each leaf slot
   std::uint32_t max_leaf_size = 0;       ///< the bound the builder honoured
   std::size_t input_primitives = 0;      ///< primitives given to the build (valid or not)
   BuildStats stats;

@@ -34,7 +34,7 @@ struct Range {
 }
 
 // Subtrees of at most `grain` nodes (or single leaves) and, in preorder, the nodes above them.
-void cut(const std::vector<Node>& nodes, std::uint32_t grain, std::vector<Range>& chunks,
+void cut(const OutputVector<Node>& nodes, std::uint32_t grain, std::vector<Range>& chunks,
          std::vector<std::uint32_t>& top) {
   std::vector<Range> todo{{0, static_cast<std::uint32_t>(nodes.size())}};
   while (!todo.empty()) {

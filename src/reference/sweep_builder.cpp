@@ -307,10 +307,8 @@ Bvh sweep(const View& input, std::size_t input_count, const Options& options) {
   SweepBuilder builder(prims, options);
   builder.build(bvh);
   // The leaves tile the final x-sorted list, whatever axis each split used.
-  bvh.prim_order.resize(prims.id.size());
-  if (!bvh.nodes.empty()) {
-    for (std::size_t s = 0; s < prims.id.size(); ++s) bvh.prim_order[s] = prims.id[builder.slot(s)];
-  }
+  bvh.prim_order.resize(bvh.nodes.empty() ? 0 : prims.id.size());  // every slot written below
+  for (std::size_t s = 0; s < bvh.prim_order.size(); ++s) bvh.prim_order[s] = prims.id[builder.slot(s)];
 
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   BuildStats& st = bvh.stats;

@@ -1,0 +1,57 @@
+// The allocator of a tree's arrays (Bvh::nodes, Bvh::prim_order).
+#pragma once
+
+#include <cstddef>
+#include <new>
+#include <utility>
+#include <vector>
+
+namespace hlbvh {
+
+namespace detail {
+/// `bytes` from the library's pool, 64-byte aligned; throws hlbvh::OutOfMemory.
+void* allocate_output(std::size_t bytes);
+void free_output(void* p) noexcept;
+}  // namespace detail
+
+/// A standard allocator with two differences from std::allocator, both for the build's sake:
+/// - memory comes from oneTBB's scalable allocator, which keeps freed blocks for reuse, so a
+///   rebuild (a renderer's per-frame build) does not pay the kernel's page faults and zero-fill
+///   for a fresh mapping of its output;
+/// - `resize` default-initialises: a build writes every node and slot it allocates, so the
+///   value-initialising pass of std::allocator (a serial memset of the whole output) is skipped.
+///   Elements added by `resize` hold indeterminate values until written, as with `new T[n]`.
+/// Everything else (copy, assign, insert, push_back with a value) behaves as with std::vector.
+template <class T>
+class OutputAllocator {
+ public:
+  using value_type = T;
+
+  OutputAllocator() noexcept = default;
+  template <class U>
+  OutputAllocator(const OutputAllocator<U>&) noexcept {}
+
+  T* allocate(std::size_t n) {
+    if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw std::bad_array_new_length();
+    return static_cast<T*>(detail::allocate_output(n * sizeof(T)));
+  }
+  void deallocate(T* p, std::size_t) noexcept { detail::free_output(p); }
+
+  /// Default-initialisation for `resize(n)` and `vector(n)`; any other construction as usual.
+  template <class U>
+  void construct(U* p) noexcept(noexcept(::new (static_cast<void*>(p)) U)) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+
+  friend bool operator==(const OutputAllocator&, const OutputAllocator&) noexcept { return true; }
+};
+
+/// The array type of a tree's nodes and primitive order.
+template <class T>
+using OutputVector = std::vector<T, OutputAllocator<T>>;
+
+}  // namespace hlbvh
