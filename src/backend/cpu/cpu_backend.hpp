@@ -51,6 +51,11 @@ class Backend {
     return Buffer<T>(n, &memory_);
   }
 
+  // kLocalClosure: each parallel task calls a copy of the stage's lambda held in a local. Reached
+  // through the reference the task captures, the lambda's members (the stage's pointers and
+  // sizes) may alias whatever the lambda stores, so the compiler reloads them for every item; a
+  // local copy whose address does not escape stays in registers.
+
   /// Light items per parallel task when the caller gives no grain.
   static constexpr std::uint32_t kDefaultGrain = 256;
 
@@ -65,7 +70,8 @@ class Backend {
       return;
     }
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, grain), [&](const auto& r) {
-      for (std::uint32_t i = r.begin(); i != r.end(); ++i) f(i);
+      F local = f;  // see kLocalClosure
+      for (std::uint32_t i = r.begin(); i != r.end(); ++i) local(i);
     });
   }
 
@@ -77,7 +83,8 @@ class Backend {
     return tbb::parallel_reduce(
         tbb::blocked_range<std::uint32_t>(0, n, 4096), identity,
         [&](const auto& r, T acc) {
-          for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc = op(acc, map(i));
+          Map local = map;  // see kLocalClosure
+          for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc = op(acc, local(i));
           return acc;
         },
         op);
@@ -122,9 +129,10 @@ class Backend {
     std::atomic<std::uint32_t> tail{0};
     auto run = [&](std::uint32_t b, std::uint32_t e) {
       Task local[K * kQueueChunk];
+      F emit = f;  // see kLocalClosure
       std::uint32_t c = 0;
       for (std::uint32_t i = b; i < e; ++i) {
-        const core::Emit<Task, K> em = f(i);
+        const core::Emit<Task, K> em = emit(i);
         for (std::uint32_t j = 0; j < em.count; ++j) local[c++] = em.items[j];
       }
       const std::uint32_t base = tail.fetch_add(c, std::memory_order_relaxed);
