@@ -14,6 +14,11 @@
 #include "pipeline/bottom_split.hpp"
 #include "pipeline/top_small.hpp"
 
+#if defined(__SSE2__) && !defined(__CUDA_ARCH__)
+#include <emmintrin.h>
+#define HLBVH_SIMD_REBASE 1
+#endif
+
 namespace hlbvh::pipeline {
 
 /// node_dfs of a node inside a collapsed subtree whose root wrote everything.
@@ -108,8 +113,34 @@ struct LayoutView {
     write_prims(sub.first, sub.prims, offset);
     if (dfs == core::kInvalid) return;  // inside a collapsed top-level subtree: primitives only
     const Node* src = blocks + (block_end(sub.first, sub.prims) - sub.size);
-    const std::uint32_t shift = dfs + sub.size;
-    for (std::uint32_t j = 0; j < sub.size; ++j) {
+    rebase_block_nodes(src, out + dfs, sub.size, dfs + sub.size, offset);
+  }
+
+  /// Copies `count` block nodes to `dst`: an inner node's children go to `shift` less their
+  /// distances, a leaf's first slot moves by `offset`.
+  HLBVH_HD static void rebase_block_nodes(const Node* src, Node* dst, std::uint32_t count, std::uint32_t shift,
+                                          std::uint32_t offset) {
+#if HLBVH_SIMD_REBASE
+    // Without a branch on the leaf flag: leaves and inner nodes alternate in depth-first order,
+    // so such a branch mispredicts about every other node. A node's second 16 bytes are
+    // (hi.y, hi.z, a, b); the flag is b's sign.
+    const __m128i shift_v = _mm_set1_epi32(static_cast<int>(shift));
+    const __m128i offset_v = _mm_setr_epi32(0, 0, static_cast<int>(offset), 0);
+    const __m128i link_lanes = _mm_setr_epi32(0, 0, -1, -1);
+    const auto* in = reinterpret_cast<const __m128i*>(src);
+    auto* to = reinterpret_cast<__m128i*>(dst);
+    for (std::uint32_t j = 0; j < count; ++j) {
+      const __m128i first = _mm_loadu_si128(in + 2 * j);
+      const __m128i second = _mm_loadu_si128(in + 2 * j + 1);
+      const __m128i leaf = _mm_srai_epi32(_mm_shuffle_epi32(second, _MM_SHUFFLE(3, 3, 3, 3)), 31);
+      const __m128i as_leaf = _mm_add_epi32(second, offset_v);
+      const __m128i as_inner = _mm_sub_epi32(shift_v, second);
+      const __m128i links = _mm_or_si128(_mm_and_si128(leaf, as_leaf), _mm_andnot_si128(leaf, as_inner));
+      _mm_storeu_si128(to + 2 * j, first);
+      _mm_storeu_si128(to + 2 * j + 1, _mm_or_si128(_mm_and_si128(link_lanes, links), _mm_andnot_si128(link_lanes, second)));
+    }
+#else
+    for (std::uint32_t j = 0; j < count; ++j) {
       Node nd = src[j];
       if (is_leaf(nd)) {
         nd.a += offset;
@@ -117,8 +148,9 @@ struct LayoutView {
         nd.a = shift - nd.a;
         nd.b = shift - nd.b;
       }
-      out[dfs + j] = nd;
+      dst[j] = nd;
     }
+#endif
   }
 
   /// Visits the nodes below `id` that no level pass visits (those built in one thread), in
