@@ -227,7 +227,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
       v.tree.children[2 * id] = items.ref[i];
       v.tree.children[2 * id + 1] = items.ref[j];
       v.tree.node_box[id] = Sweep::aabb(merged);
-      v.tree.update(id, false);  // its children are complete: they were made before it
+      v.tree.update_from_boxes<Sweep>(id, items.box[i], items.box[j], merged);  // children made before it
       items.set(at, merged, id, v.tree.scale);
     };
     std::uint32_t w = 0;

@@ -61,6 +61,22 @@ struct TreeView {
     node_sub[id] = core::combine(l.sub, r.sub, core::half_area(node_box[id], scale), cost, collapsed);
   }
 
+  /// update() for a node whose children's boxes the caller holds in `Sweep`'s form (with
+  /// `merged`, the node's): a leaf child's subtree comes from its box instead of its primitives'.
+  template <class Sweep>
+  HLBVH_HD void update_from_boxes(std::uint32_t id, const typename Sweep::Box& left, const typename Sweep::Box& right,
+                                  const typename Sweep::Box& merged) const {
+    bool collapsed = false;
+    node_sub[id] = core::combine(subtree_of<Sweep>(children[2 * id], left), subtree_of<Sweep>(children[2 * id + 1], right),
+                                 Sweep::area(merged, scale), cost, collapsed);
+  }
+  template <class Sweep>
+  HLBVH_HD core::Subtree subtree_of(std::uint32_t ref, const typename Sweep::Box& box) const {
+    if (!core::is_leaf_ref(ref)) return node_sub[ref];
+    const std::uint32_t first = core::ref_index(ref);
+    return core::leaf_subtree(leaf_count[first], Sweep::area(box, scale), cost, first);
+  }
+
   HLBVH_HD bool is_top(std::uint32_t ref) const { return !core::is_leaf_ref(ref) && ref >= top_base; }
 };
 
