@@ -166,25 +166,30 @@ struct SmallTopItems<core::SimdSweep> {
         dmin = _mm_or_ps(_mm_and_ps(closer, d), _mm_andnot_ps(closer, dmin));
         jmin = _mm_or_si128(_mm_and_si128(ci, jv), _mm_andnot_si128(ci, jmin));
       }
-      // Across the lanes: the smallest distance, the lowest position on ties; the left
-      // neighbours found earlier (in best[i]) lie lower still.
-      alignas(16) float dl[4];
-      alignas(16) std::uint32_t jl[4];
-      _mm_store_ps(dl, dmin);
-      _mm_store_si128(reinterpret_cast<__m128i*>(jl), jmin);
-      float b = best[i];
-      std::uint32_t bj = nearest[i];
-      bool left = true;
-      for (int l = 0; l < 4; ++l) {
-        if (dl[l] < b || (dl[l] == b && !left && jl[l] < bj)) {
-          b = dl[l];
-          bj = jl[l];
-          left = false;
-        }
-      }
-      best[i] = b;
-      nearest[i] = bj;
+      // Across the lanes, without branches (which side and which lane wins is a coin toss):
+      // the smallest distance, at the lowest position among the lanes that reach it. It
+      // replaces the best of the left neighbours (found earlier, in best[i]) only when strictly
+      // nearer: those lie lower still. An item always has a right neighbour here, so the
+      // smallest distance is finite.
+      __m128 m = _mm_min_ps(dmin, _mm_shuffle_ps(dmin, dmin, _MM_SHUFFLE(2, 3, 0, 1)));
+      m = _mm_min_ps(m, _mm_shuffle_ps(m, m, _MM_SHUFFLE(1, 0, 3, 2)));
+      const __m128i at_min = _mm_castps_si128(_mm_cmpeq_ps(dmin, m));
+      __m128i p = _mm_or_si128(_mm_and_si128(at_min, jmin), _mm_andnot_si128(at_min, _mm_set1_epi32(0x7fffffff)));
+      p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(2, 3, 0, 1)));
+      p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(1, 0, 3, 2)));
+      const float right = _mm_cvtss_f32(m);
+      const auto right_at = static_cast<std::uint32_t>(_mm_cvtsi128_si32(p));
+      const bool nearer = right < best[i];
+      best[i] = nearer ? right : best[i];
+      nearest[i] = nearer ? right_at : nearest[i];
     }
+  }
+
+ private:
+  /// Lane-wise minimum of positions (below 2^31, so signed compares order them).
+  static __m128i lane_min(__m128i a, __m128i b) {
+    const __m128i less = _mm_cmplt_epi32(b, a);
+    return _mm_or_si128(_mm_and_si128(less, b), _mm_andnot_si128(less, a));
   }
 };
 #endif
