@@ -88,13 +88,16 @@ HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
 }
 
 /// Adds an item (centroid c, box, weight) to its bin on each of the three axes; `bins` holds
-/// the axes' bins one after another, `nb` each.
+/// the axes' bins one after another, `nb` each. Returns the three bins, axis a in byte a.
 template <class Sweep>
-HLBVH_HD inline void bin_item(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const Vec3& c,
-                              const typename Sweep::Box& box, std::uint32_t weight) {
+HLBVH_HD inline std::uint32_t bin_item(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const Vec3& c,
+                                       const typename Sweep::Box& box, std::uint32_t weight) {
+  static_assert(kMaxBins <= 256, "a bin index fits a byte");
   int bin[3];
   bin_indices(f, c, bin);
   for (int a = 0; a < 3; ++a) bins[a * nb + bin[a]].add(box, weight);
+  return static_cast<std::uint32_t>(bin[0]) | static_cast<std::uint32_t>(bin[1]) << 8 |
+         static_cast<std::uint32_t>(bin[2]) << 16;
 }
 
 /// The best boundary: left child = bins [0, bin], right child = bins (bin, bins).

@@ -110,6 +110,8 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   auto perm = be.template alloc<std::uint32_t>(C);
   auto tmp = be.template alloc<std::uint32_t>(C);
+  // The depth-first tasks' bins of each position (top_block.hpp); a device has none.
+  auto bin_codes = be.template alloc<std::uint32_t>(B::kTopBlockMax > 0 ? C : 0);
   auto queue_a = be.template alloc<TopTask>(C);
   auto queue_b = be.template alloc<TopTask>(C);
   s.top_levels = be.template alloc<std::uint32_t>(C);
@@ -137,6 +139,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   auto serial_tasks = be.template alloc<TopTask>(kDefer ? C : 0);
   std::uint32_t num_serial = 0;
   std::uint32_t* tp = tmp.data();
+  std::uint32_t* codes = bin_codes.data();
   std::uint32_t count = 1;
   while (count > 0) {
     const TopTask* in = cur;
@@ -155,7 +158,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     } else {
       be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
         const TopTask t = in[i];
-        if (t.end - t.begin <= serial_max) build_serial_top<B::kTopBlockMax>(v, tp, t);
+        if (t.end - t.begin <= serial_max) build_serial_top<B::kTopBlockMax>(v, tp, codes, t);
       }, 1);
     }
 
@@ -307,7 +310,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   // Step: the small tasks, one thread each.
   const TopTask* st = serial_tasks.data();
-  be.for_each(num_serial, [=] HLBVH_LAMBDA(std::uint32_t i) { build_serial_top<B::kTopBlockMax>(v, tp, st[i]); }, 1);
+  be.for_each(num_serial, [=] HLBVH_LAMBDA(std::uint32_t i) { build_serial_top<B::kTopBlockMax>(v, tp, codes, st[i]); }, 1);
   s.root = be.read(s.external.data() + C);
 }
 

@@ -16,8 +16,10 @@ namespace hlbvh::pipeline {
 
 class TopBlockBuilder {
  public:
-  /// `tmp` has a slot for every position of the permutation (tasks own disjoint ranges).
-  TopBlockBuilder(const TopView& v, std::uint32_t* tmp) : v_(v), tmp_(tmp) {}
+  /// `tmp` and `bin_codes` have a slot for every position of the permutation (tasks own
+  /// disjoint ranges).
+  TopBlockBuilder(const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes)
+      : v_(v), tmp_(tmp), bin_codes_(bin_codes) {}
 
   /// Builds the task over permutation positions [begin, end) whose clusters' centroids lie in
   /// `cbounds` (exact), linking its root into `slot`.
@@ -38,14 +40,16 @@ class TopBlockBuilder {
     // one min and one max per bin update; the same values as core::bin_add). Neighbours in the
     // permutation are neighbours in space and tend to fall into the same bins, so two bin sets
     // take turns (breaking the chain of updates through memory) and are merged after; min/max
-    // and counts make the merge exact.
+    // and counts make the merge exact. Each position keeps its three bins, a byte each, for the
+    // partition.
     using Sweep = core::DefaultSweep;
     using SweepBin = core::SweepBin<Sweep>;
     SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
     for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
     auto bin_one = [&](SweepBin* set, std::uint32_t p) {
       const std::uint32_t c = v_.perm[p];
-      core::bin_item(set, nb, frame, v_.cluster_centroid[c], Sweep::load(v_.cluster_box[c]), v_.cluster_prims[c]);
+      bin_codes_[p] = core::bin_item(set, nb, frame, v_.cluster_centroid[c], Sweep::load(v_.cluster_box[c]),
+                                     v_.cluster_prims[c]);
     };
     std::uint32_t p = begin;
     for (; p + 1 < end; p += 2) {
@@ -63,12 +67,14 @@ class TopBlockBuilder {
     // Step: stable partition in one pass: lefts move down in place (never past their reader),
     // rights wait in tmp; each side's centroid bounds on the way.
     const bool by_count = !split.valid;  // no useful boundary: by count, as the level pass
+    const int code_shift = 8 * split.axis;
+    const auto last_left = static_cast<std::uint32_t>(split.bin);
     core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t p = begin; p < end; ++p) {
       const std::uint32_t c = v_.perm[p];
       const core::Vec3 cen = v_.cluster_centroid[c];
-      const bool left = by_count ? p - begin < k / 2 : core::bin_index(frame, cen, split.axis) <= split.bin;
+      const bool left = by_count ? p - begin < k / 2 : ((bin_codes_[p] >> code_shift) & 0xffu) <= last_left;
       if (left) {
         v_.perm[begin + l++] = c;
       } else {
@@ -92,17 +98,19 @@ class TopBlockBuilder {
  private:
   const TopView& v_;
   std::uint32_t* tmp_;
+  std::uint32_t* bin_codes_;
 };
 
 /// A task one thread finishes: depth-first binned SAH where the backend has top blocks
 /// (kTopBlockMax > 0), else the clustering of a small task. A function rather than
 /// `if constexpr` in the stage's lambda, which nvcc's extended lambdas do not allow.
 template <std::uint32_t kTopBlockMax>
-HLBVH_HD inline void build_serial_top(const TopView& v, std::uint32_t* tmp, const TopTask& t) {
+HLBVH_HD inline void build_serial_top(const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes,
+                                      const TopTask& t) {
   if constexpr (kTopBlockMax == 0) {
     build_small_top(v, t.slot, t.begin, t.end);
   } else {
-    TopBlockBuilder(v, tmp).build(t.slot, t.begin, t.end, t.cbounds);
+    TopBlockBuilder(v, tmp, bin_codes).build(t.slot, t.begin, t.end, t.cbounds);
   }
 }
 
