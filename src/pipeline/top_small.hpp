@@ -217,7 +217,16 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
   SmallTopItems<Sweep> items;
   for (std::uint32_t j = 0; j < n; ++j) {
     const std::uint32_t c = v.perm[begin + j];
-    items.set(j, Sweep::load(v.cluster_box[c]), v.external[c], v.tree.scale);
+    const std::uint32_t ref = v.external[c];
+#if HLBVH_SIMD_SWEEP
+    // The clusters' subtree records lie far apart (their roots are bottom nodes): fetched now,
+    // together, rather than one miss at a time as the merges reach them.
+    if (core::is_leaf_ref(ref))
+      __builtin_prefetch(v.tree.leaf_count + core::ref_index(ref));
+    else
+      __builtin_prefetch(v.tree.node_sub + ref);
+#endif
+    items.set(j, Sweep::load(v.cluster_box[c]), ref, v.tree.scale);
   }
   items.close(n);
   // Nodes are numbered in the order they are made, inside the task's range of top node ids.
