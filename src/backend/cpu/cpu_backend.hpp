@@ -51,7 +51,7 @@ class Backend {
     return Buffer<T>(n, &memory_);
   }
 
-  // kLocalClosure: each parallel task calls a copy of the stage's lambda held in a local. Reached
+  // Local copies of the stage's lambda: each parallel task calls one held in a local. Reached
   // through the reference the task captures, the lambda's members (the stage's pointers and
   // sizes) may alias whatever the lambda stores, so the compiler reloads them for every item; a
   // local copy whose address does not escape stays in registers.
@@ -70,7 +70,7 @@ class Backend {
       return;
     }
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, grain), [&](const auto& r) {
-      F local = f;  // see kLocalClosure
+      F local = f;  // a local copy: see above
       for (std::uint32_t i = r.begin(); i != r.end(); ++i) local(i);
     });
   }
@@ -83,7 +83,7 @@ class Backend {
     return tbb::parallel_reduce(
         tbb::blocked_range<std::uint32_t>(0, n, 4096), identity,
         [&](const auto& r, T acc) {
-          Map local = map;  // see kLocalClosure
+          Map local = map;  // a local copy: see above
           for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc = op(acc, local(i));
           return acc;
         },
@@ -129,7 +129,7 @@ class Backend {
     std::atomic<std::uint32_t> tail{0};
     auto run = [&](std::uint32_t b, std::uint32_t e) {
       Task local[K * kQueueChunk];
-      F emit = f;  // see kLocalClosure
+      F emit = f;  // a local copy: see above
       std::uint32_t c = 0;
       for (std::uint32_t i = b; i < e; ++i) {
         const core::Emit<Task, K> em = emit(i);
