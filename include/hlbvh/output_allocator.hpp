@@ -9,9 +9,10 @@
 namespace hlbvh {
 
 namespace detail {
-/// `bytes` from the library's pool, 64-byte aligned; throws hlbvh::OutOfMemory.
-void* allocate_output(std::size_t bytes);
-void free_output(void* p) noexcept;
+/// `bytes` from the library's pool (oneTBB's scalable allocator), 64-byte aligned; throws
+/// hlbvh::OutOfMemory. The build's scratch buffers come from here too.
+void* pooled_allocate(std::size_t bytes);
+void pooled_free(void* p) noexcept;
 }  // namespace detail
 
 /// A standard allocator with two differences from std::allocator, both for the build's sake:
@@ -33,9 +34,9 @@ class OutputAllocator {
 
   T* allocate(std::size_t n) {
     if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw std::bad_array_new_length();
-    return static_cast<T*>(detail::allocate_output(n * sizeof(T)));
+    return static_cast<T*>(detail::pooled_allocate(n * sizeof(T)));
   }
-  void deallocate(T* p, std::size_t) noexcept { detail::free_output(p); }
+  void deallocate(T* p, std::size_t) noexcept { detail::pooled_free(p); }
 
   /// Default-initialisation for `resize(n)` and `vector(n)`; any other construction as usual.
   template <class U>

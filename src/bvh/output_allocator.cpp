@@ -1,5 +1,5 @@
-// The pool behind OutputAllocator: oneTBB's scalable allocator, as for the build's scratch
-// buffers (backend/cpu/memory.hpp).
+// The pool behind OutputAllocator and the CPU build's scratch buffers (backend/cpu/memory.hpp):
+// oneTBB's scalable allocator, which keeps freed large blocks for the next build.
 #include "hlbvh/output_allocator.hpp"
 
 #include <string>
@@ -14,13 +14,13 @@ namespace {
 constexpr std::size_t kAlignment = 64;  // a cache line: nodes never straddle two
 }
 
-void* allocate_output(std::size_t bytes) {
+void* pooled_allocate(std::size_t bytes) {
   if (bytes == 0) bytes = 1;
   void* p = scalable_aligned_malloc(bytes, kAlignment);
-  if (!p) throw OutOfMemory("out of host memory allocating " + std::to_string(bytes) + " bytes of output");
+  if (!p) throw OutOfMemory("out of host memory allocating " + std::to_string(bytes) + " bytes");
   return p;
 }
 
-void free_output(void* p) noexcept { scalable_aligned_free(p); }
+void pooled_free(void* p) noexcept { scalable_aligned_free(p); }
 
 }  // namespace hlbvh::detail

@@ -218,7 +218,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
   for (std::uint32_t j = 0; j < n; ++j) {
     const std::uint32_t c = v.perm[begin + j];
     const std::uint32_t ref = v.external[c];
-#if HLBVH_SIMD_SWEEP
+#if !HLBVH_DEVICE_CODE
     // The clusters' subtree records lie far apart (their roots are bottom nodes): fetched now,
     // together, rather than one miss at a time as the merges reach them.
     if (core::is_leaf_ref(ref))

@@ -44,9 +44,8 @@ struct TreeView {
   HLBVH_HD ChildInfo info(std::uint32_t ref) const {
     if (core::is_leaf_ref(ref)) {
       const std::uint32_t first = core::ref_index(ref);
-      const std::uint32_t count = leaf_count[first];
-      const core::Aabb b = leaf_box(first, count);
-      return {b, core::leaf_subtree(count, core::half_area(b, scale), cost, first)};
+      const core::Aabb b = leaf_box(first, leaf_count[first]);
+      return {b, subtree_of<core::ScalarSweep>(ref, b)};
     }
     return {node_box[ref], node_sub[ref]};
   }
@@ -70,6 +69,7 @@ struct TreeView {
     node_sub[id] = core::combine(subtree_of<Sweep>(children[2 * id], left), subtree_of<Sweep>(children[2 * id + 1], right),
                                  Sweep::area(merged, scale), cost, collapsed);
   }
+  /// The subtree of what a reference names, given its box in `Sweep`'s form.
   template <class Sweep>
   HLBVH_HD core::Subtree subtree_of(std::uint32_t ref, const typename Sweep::Box& box) const {
     if (!core::is_leaf_ref(ref)) return node_sub[ref];

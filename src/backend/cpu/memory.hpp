@@ -1,17 +1,15 @@
 // Host buffers for the CPU backend, counted so a build can report its peak working memory.
-// They come from oneTBB's scalable allocator: it keeps freed large blocks for reuse, so
-// repeated builds do not pay the kernel's page faults for fresh memory each time (a quarter
-// of a 125K-triangle build with malloc, measured with perf).
+// They come from the library's pool (hlbvh::detail::pooled_allocate: oneTBB's scalable
+// allocator), which keeps freed large blocks for reuse, so repeated builds do not pay the
+// kernel's page faults for fresh memory each time (a quarter of a 125K-triangle build with
+// malloc, measured with perf).
 #pragma once
 
 #include <cstddef>
-#include <cstdlib>
-#include <tbb/scalable_allocator.h>
-#include <new>
-#include <string>
 #include <utility>
 
 #include "hlbvh/errors.hpp"
+#include "hlbvh/output_allocator.hpp"
 
 namespace hlbvh::cpu {
 
@@ -34,8 +32,7 @@ class Buffer {
   Buffer(std::size_t n, MemoryCounter* counter) : n_(n), counter_(counter) {
     if (n == 0) return;
     if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw OutOfMemory("allocation size overflows");
-    p_ = static_cast<T*>(scalable_aligned_malloc(n * sizeof(T), kAlignment));
-    if (!p_) throw OutOfMemory("out of host memory allocating " + std::to_string(n * sizeof(T)) + " bytes");
+    p_ = static_cast<T*>(hlbvh::detail::pooled_allocate(n * sizeof(T)));
     counter_->add(n * sizeof(T));
   }
   Buffer(const Buffer&) = delete;
@@ -50,7 +47,7 @@ class Buffer {
 
   void reset() {
     if (p_) {
-      scalable_aligned_free(p_);
+      hlbvh::detail::pooled_free(p_);
       counter_->sub(n_ * sizeof(T));
     }
     p_ = nullptr;
@@ -65,7 +62,6 @@ class Buffer {
   [[nodiscard]] std::size_t size() const { return n_; }
 
  private:
-  static constexpr std::size_t kAlignment = 64;  // a cache line
   T* p_ = nullptr;
   std::size_t n_ = 0;
   MemoryCounter* counter_ = nullptr;
