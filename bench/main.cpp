@@ -37,7 +37,7 @@ struct Args {
   int repeat = 7;
   std::string json;
   std::string preset = "balanced";
-  std::optional<int> cluster_bits, morton_bits, sah_bins, max_leaf_size;
+  std::optional<int> cluster_bits, morton_bits, sah_bins, max_leaf_size, bottom_merge_size;
   int embree_min_leaf_size = 1;
   std::string embree_config;
   bool no_sweep = false;
@@ -68,6 +68,7 @@ Options options_from(const Args& a, int threads) {
   if (a.cluster_bits) o.cluster_bits = *a.cluster_bits;
   if (a.morton_bits) o.morton_bits = *a.morton_bits;
   if (a.sah_bins) o.sah_bins = *a.sah_bins;
+  if (a.bottom_merge_size) o.bottom_merge_size = *a.bottom_merge_size;
   if (a.max_leaf_size) o.max_leaf_size = *a.max_leaf_size;
   o.threads = threads;
   o.backend = Backend::cpu;
@@ -76,8 +77,9 @@ Options options_from(const Args& a, int threads) {
 }
 
 std::string describe(const Options& o, const std::string& preset) {
-  return fmt::format("preset {}, morton_bits={} cluster_bits={} sah_bins={} max_leaf_size={} threads={}", preset,
-                     o.morton_bits, o.cluster_bits, o.sah_bins, o.max_leaf_size, o.threads);
+  return fmt::format("preset {}, morton_bits={} cluster_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={} threads={}",
+                     preset, o.morton_bits, o.cluster_bits, o.sah_bins, o.bottom_merge_size, o.max_leaf_size,
+                     o.threads);
 }
 
 // One warm-up run of every builder, then `repeat` rounds in which every builder runs once, each
@@ -221,6 +223,8 @@ int main(int argc, char** argv) {
   app.add_option_function<int>("--cluster-bits", set(args.cluster_bits), "top Morton bits of a cluster");
   app.add_option_function<int>("--morton-bits", set(args.morton_bits), "30 or 63");
   app.add_option_function<int>("--sah-bins", set(args.sah_bins), "SAH bins per axis, 2 to 64");
+  app.add_option_function<int>("--bottom-merge-size", set(args.bottom_merge_size),
+                               "bottom ranges of 2 to this many primitives built by merging (0 off, at most 32)");
   app.add_option_function<int>("--max-leaf-size", set(args.max_leaf_size),
                                "largest leaf (also Embree's maxLeafSize, which must be <= 32)");
   app.add_option("--embree-min-leaf-size", args.embree_min_leaf_size, "rtcBuildBVH minLeafSize")

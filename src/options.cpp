@@ -47,6 +47,8 @@ void check_options(const Options& o) {
               "), got " + std::to_string(o.cluster_bits));
   require(o.sah_bins >= 2 && o.sah_bins <= 64,
           "sah_bins must be between 2 and 64, got " + std::to_string(o.sah_bins));
+  require(o.bottom_merge_size == 0 || (o.bottom_merge_size >= 2 && o.bottom_merge_size <= 32),
+          "bottom_merge_size must be 0 (off) or between 2 and 32, got " + std::to_string(o.bottom_merge_size));
   require(o.max_leaf_size >= 1 && o.max_leaf_size <= 1024,
           "max_leaf_size must be between 1 and 1024, got " + std::to_string(o.max_leaf_size));
   require(std::isfinite(o.traversal_cost) && o.traversal_cost > 0,

@@ -222,11 +222,19 @@ TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
                                 test::teapot_stadium_scene(20000, 3), test::one_point_scene(3000, 4),
                                 test::grid_scene(100, 100, 5), equal, test::uniform_scene(1, 6),
                                 test::uniform_scene(40, 7)};
-  std::vector<Options> options(4);
+  std::vector<Options> options(7);
   options[1].cluster_bits = 3;   // few, large clusters: level passes first, then blocks
   options[2].max_leaf_size = 1;  // no collapse
   options[3].morton_bits = 30;
   options[3].cluster_bits = 9;
+  // Small ranges merged (bottom_merge.hpp): whole clusters, and ranges deep below level passes.
+  options[4].bottom_merge_size = 32;
+  options[5].cluster_bits = 3;
+  options[5].bottom_merge_size = 5;
+  options[6].morton_bits = 30;
+  options[6].cluster_bits = 9;
+  options[6].max_leaf_size = 1;
+  options[6].bottom_merge_size = 12;
   for (const test::Scene& scene : scenes) {
     for (std::size_t k = 0; k < options.size(); ++k) {
       const Options& o = options[k];

@@ -27,6 +27,11 @@ struct Options {
   int cluster_bits = 20;
   /// Bins per axis of the binned-SAH top level over the clusters, 2 to 64.
   int sah_bins = 16;
+  /// Bottom-level ranges of 2 to this many primitives (at most 32) are built bottom-up by
+  /// merging nearest neighbours (locally-ordered clustering) instead of by the spatial median
+  /// of their Morton codes: 1-4% lower SAH for about half again the build time
+  /// (docs/PERFORMANCE.md). 0 turns it off, else 2 to 32; the quality preset uses 32.
+  int bottom_merge_size = 0;
   /// Largest number of primitives in one leaf, 1 to 1024. Leaves are chosen by SAH below it.
   int max_leaf_size = 8;
   /// SAH cost of visiting an inner node and of intersecting one primitive. They steer the

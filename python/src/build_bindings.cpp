@@ -24,7 +24,8 @@ using namespace nb::literals;
 namespace {
 
 constexpr const char* kOptionNames =
-    "morton_bits, cluster_bits, sah_bins, max_leaf_size, traversal_cost, intersection_cost, threads";
+    "morton_bits, cluster_bits, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
+    "threads";
 
 bool is_number(nb::handle v) { return !nb::isinstance<nb::bool_>(v) && (nb::isinstance<nb::int_>(v) || nb::isinstance<nb::float_>(v)); }
 
@@ -50,6 +51,7 @@ Options parse_options(const char* function, const std::string& preset, const nb:
     if (key == "morton_bits") o.morton_bits = int_option(key, v);
     else if (key == "cluster_bits") o.cluster_bits = int_option(key, v);
     else if (key == "sah_bins") o.sah_bins = int_option(key, v);
+    else if (key == "bottom_merge_size") o.bottom_merge_size = int_option(key, v);
     else if (key == "max_leaf_size") o.max_leaf_size = int_option(key, v);
     else if (key == "threads") o.threads = int_option(key, v);
     else if (key == "traversal_cost") o.traversal_cost = float_option(key, v);
@@ -152,8 +154,9 @@ Args:
     builder: 'hlbvh', or 'sweep' (a serial full-sweep SAH builder, the quality yardstick; host
         only).
     **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20), sah_bins
-        (2..64, 16), max_leaf_size (1..1024, 8), traversal_cost (1.0), intersection_cost (1.0),
-        threads (0 = all cores). An unknown name is a TypeError.
+        (2..64, 16), bottom_merge_size (0 = off or 2..32, 0; bottom ranges that small are built by
+        merging nearest neighbours), max_leaf_size (1..1024, 8), traversal_cost (1.0),
+        intersection_cost (1.0), threads (0 = all cores). An unknown name is a TypeError.
 
 Returns:
     hlbvh.Bvh (host arrays), which keeps a reference to vertices and faces for its queries, or
@@ -280,6 +283,7 @@ void register_build(nb::module_& m) {
         d["morton_bits"] = o.morton_bits;
         d["cluster_bits"] = o.cluster_bits;
         d["sah_bins"] = o.sah_bins;
+        d["bottom_merge_size"] = o.bottom_merge_size;
         d["max_leaf_size"] = o.max_leaf_size;
         d["traversal_cost"] = o.traversal_cost;
         d["intersection_cost"] = o.intersection_cost;

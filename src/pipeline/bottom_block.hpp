@@ -24,6 +24,7 @@
 #include "hlbvh/node.hpp"
 #include "core/bits.hpp"
 #include "core/sweep_box.hpp"
+#include "pipeline/bottom_merge.hpp"
 #include "pipeline/bottom_split.hpp"
 #include "pipeline/tree_view.hpp"
 
@@ -55,13 +56,31 @@ class BlockBuilder {
       : tv_(tv), codes_(codes), ids_(ids), boxes_(boxes), end_(blocks + block_end), first_(first) {}
 
   /// Builds [begin, end), whose first split is `split` (as bottom_split gave it, with
-  /// `same_point` as it left it).
+  /// `same_point` as it left it). With merging on, by recursion, which stops at the ranges that
+  /// merge as the one-thread tasks do (bottom_split.hpp).
   Part build_task(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point) {
-    if (same_point || codes_[begin] == codes_[end - 1]) return build_split(begin, end, split, same_point, nullptr);
+    if (same_point || codes_[begin] == codes_[end - 1] || tv_.merge_size > 0)
+      return build_split(begin, end, split, same_point, nullptr);
     return build_distinct(begin, end);
   }
 
+  /// Builds [begin, end) by merging (bottom_merge.hpp), reordering its primitives.
+  Part build_merged(std::uint32_t begin, std::uint32_t end) {
+    MergeTree t;
+    merge_range<Sweep>(tv_, ids_, boxes_, begin, end, t);
+    return emit_merged(t, begin, t.root());
+  }
+
  private:
+  /// The merged subtree `ref`, right child first, as build_split writes.
+  Part emit_merged(const MergeTree& t, std::uint32_t begin, std::uint32_t ref) {
+    if (t.is_prim(ref)) return leaf(begin + ref, begin + ref + 1);
+    const std::uint32_t k = ref - t.n;
+    const Part r = emit_merged(t, begin, t.child[1][k]);
+    const Part l = emit_merged(t, begin, t.child[0][k]);
+    return join(l, r);
+  }
+
   /// The parts of [begin, end) from right to left: single primitives and runs of equal codes,
   /// joined under the stack discipline described above. The codes of the range differ.
   Part build_distinct(std::uint32_t begin, std::uint32_t end) {
@@ -86,6 +105,7 @@ class BlockBuilder {
   /// A range by recursion, the emission's way (bottom_split at every node). `cb`: the exact
   /// centroid bounds of the range when its parent split a run of equal codes, else null.
   Part build(std::uint32_t begin, std::uint32_t end, bool same_point, const core::Aabb* cb) {
+    if (merges(tv_.merge_size, begin, end)) return build_merged(begin, end);
     core::Aabb child_cb[2];
     bool have_child_cb = false;
     const std::uint32_t split = bottom_split(codes_, ids_, boxes_, begin, end, tv_.cost.max_leaf_size, same_point,
@@ -144,10 +164,21 @@ class BlockBuilder {
 
 /// Builds a task as a block. The task's root is node split - 1 as in the breadth-first path,
 /// holding the box and subtree its parent reads; a root that is one leaf is linked as a leaf.
+/// A task that merges as a whole has node `begin` for its root (no other node of its range has
+/// an id).
 template <class Key>
 inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                Node* blocks, std::uint8_t* parallel, std::uint32_t* external, std::uint32_t slot,
                                std::uint32_t begin, std::uint32_t end, bool same_point) {
+  if (merges(tv.merge_size, begin, end)) {
+    BlockBuilder<Key> b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
+    const typename BlockBuilder<Key>::Part r = b.build_merged(begin, end);
+    core::store_ref(slot, begin, tv.children, external);
+    tv.node_box[begin] = core::DefaultSweep::aabb(r.box);
+    tv.node_sub[begin] = r.sub;
+    parallel[begin] = kBlockRoot;
+    return;
+  }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);

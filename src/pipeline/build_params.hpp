@@ -21,7 +21,8 @@ inline constexpr std::size_t kMaxPrimitives = std::size_t{1} << 30;
 inline BuildParams build_params(const Options& o) {
   return BuildParams{o.morton_bits, o.cluster_bits, o.sah_bins,
                      core::CostModel{o.traversal_cost, o.intersection_cost,
-                                     static_cast<std::uint32_t>(o.max_leaf_size)}};
+                                     static_cast<std::uint32_t>(o.max_leaf_size)},
+                     static_cast<std::uint32_t>(o.bottom_merge_size)};
 }
 
 inline void check_count(std::size_t count, const char* what) {

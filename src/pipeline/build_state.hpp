@@ -20,6 +20,7 @@ struct BuildParams {
   int cluster_bits;
   int sah_bins;
   core::CostModel cost;
+  std::uint32_t bottom_merge_size;  // Options::bottom_merge_size
 };
 
 template <class B, class Key>
@@ -85,7 +86,8 @@ struct BuildState {
 template <class B, class Key>
 TreeView tree_view(BuildState<B, Key>& s) {
   return TreeView{s.children.data(), s.node_box.data(), s.node_sub.data(), s.leaf_count.data(),
-                  s.sorted_boxes.data(), s.top_base, s.params.cost, s.area_scale};
+                  s.sorted_boxes.data(), s.top_base, s.params.cost, s.area_scale,
+                  s.params.bottom_merge_size};
 }
 
 }  // namespace hlbvh::pipeline

@@ -30,6 +30,7 @@ struct TreeView {
   std::uint32_t top_base;
   core::CostModel cost;
   core::AreaScale scale;
+  std::uint32_t merge_size;  // bottom ranges of 2 to this many primitives are built by merging
 
   /// The box of a leaf, in the box form of `Sweep` (core/sweep_box.hpp).
   template <class Sweep = core::ScalarSweep>
