@@ -20,7 +20,7 @@ Options preset_options(Preset preset) {
     case Preset::quality:
       o.morton_bits = 63;
       o.cluster_bits = 21;
-      o.sah_bins = 32;
+      o.bottom_merge_size = 32;  // 32 bins measured worse SAH on fg_hawaii and cocoa (change 57)
       break;
   }
   return o;

@@ -109,6 +109,8 @@ def test_options_and_presets(mesh):
     v, f = mesh
     assert hlbvh.preset_options("balanced") == hlbvh.preset_options()
     assert hlbvh.preset_options("quality")["morton_bits"] == 63
+    assert hlbvh.preset_options("quality")["bottom_merge_size"] == 32
+    assert hlbvh.preset_options("balanced")["bottom_merge_size"] == 0
     for leaf in [1, 2, 16]:
         bvh = hlbvh.build(v, f, max_leaf_size=leaf)
         assert bvh.max_leaf_size == leaf
@@ -121,6 +123,9 @@ def test_options_and_presets(mesh):
     assert nodes_bytes(a) == nodes_bytes(b)
     hlbvh.build(v, f, morton_bits=63, cluster_bits=0, sah_bins=2, traversal_cost=2, intersection_cost=0.5,
                 threads=1).validate()
+    merged = hlbvh.build(v, f, bottom_merge_size=16)
+    merged.validate()
+    assert merged.sah_cost() < hlbvh.build(v, f).sah_cost()
 
 
 def test_threads_do_not_change_the_tree(mesh):
@@ -172,7 +177,7 @@ def test_bad_option_values(mesh):
     v, f = mesh
     cases = [dict(morton_bits=31), dict(cluster_bits=-1), dict(sah_bins=1), dict(max_leaf_size=0),
              dict(max_leaf_size=2000), dict(traversal_cost=0), dict(intersection_cost=math.nan),
-             dict(threads=-1), dict(max_leaf_size=2**40)]
+             dict(threads=-1), dict(max_leaf_size=2**40), dict(bottom_merge_size=1), dict(bottom_merge_size=33)]
     for kw in cases:
         with pytest.raises(hlbvh.InvalidOption) as e:
             hlbvh.build(v, f, **kw)
