@@ -123,9 +123,12 @@ def test_options_and_presets(mesh):
     assert nodes_bytes(a) == nodes_bytes(b)
     hlbvh.build(v, f, morton_bits=63, cluster_bits=0, sah_bins=2, traversal_cost=2, intersection_cost=0.5,
                 threads=1).validate()
-    merged = hlbvh.build(v, f, bottom_merge_size=16)
+    # Clusters of a few triangles each, so that there are bottom ranges to merge.
+    merged = hlbvh.build(v, f, cluster_bits=6, bottom_merge_size=16)
     merged.validate()
-    assert merged.sah_cost() < hlbvh.build(v, f).sah_cost()
+    split = hlbvh.build(v, f, cluster_bits=6)
+    assert nodes_bytes(merged) != nodes_bytes(split)
+    assert merged.sah_cost() < split.sah_cost()
 
 
 def test_threads_do_not_change_the_tree(mesh):
