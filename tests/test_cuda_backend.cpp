@@ -77,6 +77,7 @@ struct OptionSet {
   int max_leaf_size;
   float traversal_cost = 1.0f;
   float intersection_cost = 1.0f;
+  int bottom_merge_size = 0;
 };
 
 const std::vector<OptionSet>& option_sets() {
@@ -86,6 +87,8 @@ const std::vector<OptionSet>& option_sets() {
       {"30bit/leaf8", 30, 18, 16, 8},
       {"63bit/leaf8", 63, 18, 16, 8},
       {"63bit/leaf16/quality", 63, 21, 32, 16},
+      {"63bit/merge32", 63, 20, 16, 8, 1.0f, 1.0f, 32},
+      {"30bit/cluster9/merge5/leaf1", 30, 9, 16, 1, 1.0f, 1.0f, 5},
       {"fast", 30, 15, 8, 8},
       {"one_cluster", 30, 0, 16, 4},
       {"every_code_a_cluster/64bins", 30, 30, 64, 2},
@@ -103,6 +106,7 @@ Options options_of(const OptionSet& s) {
   o.max_leaf_size = s.max_leaf_size;
   o.traversal_cost = s.traversal_cost;
   o.intersection_cost = s.intersection_cost;
+  o.bottom_merge_size = s.bottom_merge_size;
   return o;
 }
 
