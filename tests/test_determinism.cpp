@@ -35,6 +35,7 @@ TEST(Determinism, BunnyIsByteIdenticalAcrossThreadCounts) {
   o.morton_bits = 63;
   o.cluster_bits = 21;
   expect_deterministic(bunny.view(), o, "bunny 63-bit");
+  expect_deterministic(bunny.view(), preset_options(Preset::quality), "bunny quality preset (merged bottom ranges)");
 }
 
 TEST(Determinism, GeneratedScenesAreByteIdenticalAcrossThreadCounts) {

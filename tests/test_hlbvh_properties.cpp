@@ -40,6 +40,12 @@ std::vector<Variant> variants() {
   o.sah_bins = 64;
   o.traversal_cost = 3.0f;
   v.push_back({"every-code-a-cluster-64bins", o});
+  v.push_back({"quality", preset_options(Preset::quality)});
+  o = Options{};
+  o.cluster_bits = 6;
+  o.bottom_merge_size = 7;
+  o.max_leaf_size = 2;
+  v.push_back({"few-clusters-merge7-leaf2", o});
   return v;
 }
 
@@ -56,7 +62,7 @@ TEST(HlbvhProperties, ValidOnEveryGeneratedScene) {
       ++built;
     }
   }
-  EXPECT_EQ(built, 360);
+  EXPECT_EQ(built, 480);
 }
 
 TEST(HlbvhProperties, ClosestHitsMatchBruteForce) {
