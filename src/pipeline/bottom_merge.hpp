@@ -92,19 +92,23 @@ struct BottomMergeItems {
   /// Pads the positions after the first n: the first time with zero boxes, later only their
   /// own half areas (what they still hold is some item's finite box).
   HLBVH_HD void open(std::uint32_t n) {
-    for (std::uint32_t j = n; j < n + kRadius; ++j)
-      for (int a = 0; a < 3; ++a) lo[a][j] = hi[a][j] = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+      fill_radius(lo[a] + n, 0.0f);
+      fill_radius(hi[a] + n, 0.0f);
+    }
     close(n);
   }
-  HLBVH_HD void close(std::uint32_t n) {
-    for (std::uint32_t j = n; j < n + kRadius; ++j) own[j] = -INFINITY;
-  }
+  HLBVH_HD void close(std::uint32_t n) { fill_radius(own + n, -INFINITY); }
 
   /// Each item's nearest among its kRadius neighbours on either side; each pair is evaluated
   /// once for both of its items, which meet their candidates in increasing position, so the
   /// strict comparisons keep the lowest on ties.
   HLBVH_HD void find_nearest(std::uint32_t n, core::AreaScale s) {
+#if HLBVH_SIMD_SWEEP
+    for (std::uint32_t i = 0; i < n + kRadius; i += 4) _mm_store_ps(best + i, _mm_set1_ps(FLT_MAX));
+#else
     for (std::uint32_t i = 0; i < n + kRadius; ++i) best[i] = FLT_MAX;
+#endif
 #if HLBVH_SIMD_SWEEP
     if constexpr (std::is_same_v<Sweep, core::SimdSweep>) {
       find_nearest_sse(n, s);
@@ -131,6 +135,16 @@ struct BottomMergeItems {
   }
 
  private:
+  static_assert(kLen % 4 == 0, "whole vectors of four");
+  /// Sets the kRadius floats from p (one unaligned vector store on the host).
+  HLBVH_HD static void fill_radius(float* p, float v) {
+#if HLBVH_SIMD_SWEEP
+    static_assert(kRadius == 4, "one vector");
+    _mm_storeu_ps(p, _mm_set1_ps(v));
+#else
+    for (std::uint32_t j = 0; j < kRadius; ++j) p[j] = v;
+#endif
+  }
   HLBVH_HD void put(std::uint32_t j, const float (&l)[3], const float (&h)[3], std::uint32_t r, core::AreaScale s) {
     for (int a = 0; a < 3; ++a) {
       lo[a][j] = l[a];
