@@ -1,6 +1,6 @@
-// Small bottom-level ranges built bottom-up (option `bottom_merge_size`): the clustering of the
-// small top tasks (top_small.hpp: locally-ordered clustering, PLOC) over a range's primitives
-// instead of the spatial median below it. The spatial median splits at grid planes whatever the
+// Small bottom-level ranges built bottom-up (option `bottom_merge_size`): the small top tasks'
+// clustering scheme (top_small.hpp: locally-ordered clustering, PLOC, with its distance) over a
+// range's primitives instead of the spatial median below it. The spatial median splits at grid planes whatever the
 // primitives' sizes; merging nearest neighbours follows their boxes, and in the last few levels,
 // where most nodes are, that lowers the SAH by 1-4% (docs/PERFORMANCE.md, change 57).
 //
@@ -106,14 +106,12 @@ struct BottomMergeItems {
   HLBVH_HD void find_nearest(std::uint32_t n, core::AreaScale s) {
 #if HLBVH_SIMD_SWEEP
     for (std::uint32_t i = 0; i < n + kRadius; i += 4) _mm_store_ps(best + i, _mm_set1_ps(FLT_MAX));
-#else
-    for (std::uint32_t i = 0; i < n + kRadius; ++i) best[i] = FLT_MAX;
-#endif
-#if HLBVH_SIMD_SWEEP
     if constexpr (std::is_same_v<Sweep, core::SimdSweep>) {
       find_nearest_sse(n, s);
       return;
     }
+#else
+    for (std::uint32_t i = 0; i < n + kRadius; ++i) best[i] = FLT_MAX;
 #endif
     for (std::uint32_t i = 0; i + 1 < n; ++i) {
       const std::uint32_t last = i + kRadius < n - 1 ? i + kRadius : n - 1;
@@ -192,8 +190,8 @@ struct BottomMergeItems {
 };
 
 /// Builds range [begin, end) of at least two primitives by merging and reorders `ids` and
-/// `boxes` there into the tree's left-to-right order. `Sweep` does the box arithmetic (SSE on
-/// the host, plain floats on a device: the same tree).
+/// `boxes` there into the tree's left-to-right order. `Sweep` picks the form of the
+/// nearest-neighbour pass (core::SimdSweep: SSE on the host; else plain floats: the same tree).
 template <class Sweep = core::DefaultSweep>
 HLBVH_HD inline void merge_range(const TreeView& tv, std::uint32_t* ids, core::Aabb* boxes, std::uint32_t begin,
                                  std::uint32_t end, MergeTree& t) {
