@@ -35,7 +35,9 @@ HLBVH_HD inline std::size_t block_end(std::uint32_t first, std::uint32_t prims) 
   return 2 * (static_cast<std::size_t>(first) + prims) - 1;
 }
 
-template <class Key>
+/// `kMerge`: the build merges small ranges (bottom_merge.hpp, TreeView::merge_size > 0). A
+/// template parameter, so that the default build's hot loop carries none of it.
+template <class Key, bool kMerge>
 class BlockBuilder {
   // Boxes travel in the sweep's form (SSE on the host): the same values as core::merge and
   // core::half_area, in fewer instructions.
@@ -59,7 +61,7 @@ class BlockBuilder {
   /// `same_point` as it left it). With merging on, by recursion, which stops at the ranges that
   /// merge as the one-thread tasks do (bottom_split.hpp).
   Part build_task(std::uint32_t begin, std::uint32_t end, std::uint32_t split, bool same_point) {
-    if (same_point || codes_[begin] == codes_[end - 1] || tv_.merge_size > 0)
+    if (same_point || codes_[begin] == codes_[end - 1] || kMerge)
       return build_split(begin, end, split, same_point, nullptr);
     return build_distinct(begin, end);
   }
@@ -105,7 +107,8 @@ class BlockBuilder {
   /// A range by recursion, the emission's way (bottom_split at every node). `cb`: the exact
   /// centroid bounds of the range when its parent split a run of equal codes, else null.
   Part build(std::uint32_t begin, std::uint32_t end, bool same_point, const core::Aabb* cb) {
-    if (merges(tv_.merge_size, begin, end)) return build_merged(begin, end);
+    if constexpr (kMerge)
+      if (merges(tv_.merge_size, begin, end)) return build_merged(begin, end);
     core::Aabb child_cb[2];
     bool have_child_cb = false;
     const std::uint32_t split = bottom_split(codes_, ids_, boxes_, begin, end, tv_.cost.max_leaf_size, same_point,
@@ -165,14 +168,16 @@ class BlockBuilder {
 /// Builds a task as a block. The task's root is node split - 1 as in the breadth-first path,
 /// holding the box and subtree its parent reads; a root that is one leaf is linked as a leaf.
 /// A task that merges as a whole has node `begin` for its root (no other node of its range has
-/// an id).
-template <class Key>
-inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
+/// an id). Out of line, one call per task: inlined into the stage's loop next to its merging
+/// twin, it measured 2M more instructions per robot build.
+template <bool kMerge, class Key>
+[[gnu::noinline]] void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                Node* blocks, std::uint8_t* parallel, std::uint32_t* external, std::uint32_t slot,
                                std::uint32_t begin, std::uint32_t end, bool same_point) {
-  if (merges(tv.merge_size, begin, end)) {
-    BlockBuilder<Key> b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
-    const typename BlockBuilder<Key>::Part r = b.build_merged(begin, end);
+  using Builder = BlockBuilder<Key, kMerge>;
+  if (kMerge && merges(tv.merge_size, begin, end)) {
+    Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
+    const typename Builder::Part r = b.build_merged(begin, end);
     core::store_ref(slot, begin, tv.children, external);
     tv.node_box[begin] = core::DefaultSweep::aabb(r.box);
     tv.node_sub[begin] = r.sub;
@@ -183,8 +188,8 @@ inline void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
   if (id == core::kInvalid) return;
-  BlockBuilder<Key> b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
-  const typename BlockBuilder<Key>::Part r = b.build_task(begin, end, split, sp);
+  Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
+  const typename Builder::Part r = b.build_task(begin, end, split, sp);
   tv.node_box[id] = core::DefaultSweep::aabb(r.box);
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;
@@ -202,7 +207,10 @@ HLBVH_HD inline bool try_bottom_block(const TreeView& tv, const Key* codes, std:
     return false;
   } else {
     if (end - begin > block_max) return false;
-    build_bottom_block(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
+    if (tv.merge_size > 0)
+      build_bottom_block<true>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
+    else
+      build_bottom_block<false>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
     return true;
   }
 }

@@ -18,11 +18,8 @@
 
 #include "core/aabb.hpp"
 #include "core/sweep_box.hpp"
+#include "pipeline/top_small.hpp"
 #include "pipeline/tree_view.hpp"
-
-#if HLBVH_SIMD_SWEEP
-#include <emmintrin.h>
-#endif
 
 namespace hlbvh::pipeline {
 
@@ -116,9 +113,10 @@ struct BottomMergeItems {
     for (std::uint32_t i = 0; i + 1 < n; ++i) {
       const std::uint32_t last = i + kRadius < n - 1 ? i + kRadius : n - 1;
       for (std::uint32_t j = i + 1; j <= last; ++j) {
-        const float x = (core::max_f(hi[0][j], hi[0][i]) - core::min_f(lo[0][j], lo[0][i])) * s.inv_scale;
-        const float y = (core::max_f(hi[1][j], hi[1][i]) - core::min_f(lo[1][j], lo[1][i])) * s.inv_scale;
-        const float z = (core::max_f(hi[2][j], hi[2][i]) - core::min_f(lo[2][j], lo[2][i])) * s.inv_scale;
+        // maxps(neighbour, item) keeps the item on ties, as max_f(item, neighbour) does.
+        const float x = (core::max_f(hi[0][i], hi[0][j]) - core::min_f(lo[0][i], lo[0][j])) * s.inv_scale;
+        const float y = (core::max_f(hi[1][i], hi[1][j]) - core::min_f(lo[1][i], lo[1][j])) * s.inv_scale;
+        const float z = (core::max_f(hi[2][i], hi[2][j]) - core::min_f(lo[2][i], lo[2][j])) * s.inv_scale;
         const float d = (x * y + y * z) + z * x - (own[i] + own[j]);
         if (d < best[i]) {
           best[i] = d;
@@ -159,22 +157,10 @@ struct BottomMergeItems {
     const __m128 scale = _mm_set1_ps(s.inv_scale);
     for (std::uint32_t i = 0; i + 1 < n; ++i) {
       const std::uint32_t j0 = i + 1;
-      auto extent = [&](int a) {
-        return _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_set1_ps(hi[a][i]), _mm_loadu_ps(hi[a] + j0)),
-                                     _mm_min_ps(_mm_set1_ps(lo[a][i]), _mm_loadu_ps(lo[a] + j0))),
-                          scale);
-      };
-      const __m128 x = extent(0), y = extent(1), z = extent(2);
-      const __m128 area = _mm_add_ps(_mm_add_ps(_mm_mul_ps(x, y), _mm_mul_ps(y, z)), _mm_mul_ps(z, x));
-      const __m128 d = _mm_sub_ps(area, _mm_add_ps(_mm_set1_ps(own[i]), _mm_loadu_ps(own + j0)));
-      // The neighbours' side: each lane is another neighbour.
-      const __m128 bj = _mm_loadu_ps(best + j0);
-      const __m128 win = _mm_cmplt_ps(d, bj);
-      _mm_storeu_ps(best + j0, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, bj)));
-      const __m128i wi = _mm_castps_si128(win);
-      const __m128i vi = _mm_set1_epi32(static_cast<std::int32_t>(i));
-      const __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nearest + j0));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
+      const simd_clustering::Probe probe =
+          simd_clustering::probe(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], own, i);
+      const __m128 d = simd_clustering::distances(probe, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], own, j0, scale);
+      simd_clustering::update_neighbours(best, nearest, j0, d, i);
       // This item's side: the smallest distance at the lowest lane that reaches it (lanes are
       // in increasing position), taken only when strictly nearer than the left neighbours'.
       __m128 m = _mm_min_ps(d, _mm_shuffle_ps(d, d, _MM_SHUFFLE(2, 3, 0, 1)));
@@ -210,23 +196,7 @@ HLBVH_HD inline void merge_range(const TreeView& tv, std::uint32_t* ids, core::A
   };
   while (n > 1) {
     items.find_nearest(n, tv.scale);
-    std::uint32_t w = 0;
-    for (std::uint32_t i = 0; i < n; ++i) {
-      const std::uint32_t j = items.nearest[i];
-      if (items.nearest[j] == i) {
-        if (j < i) continue;
-        make_node(i, j, w);
-      } else if (w != i) {
-        items.move(w, i);
-      }
-      ++w;
-    }
-    if (w == n) {  // unreachable with finite distances; as in build_small_top, so the loop ends
-      make_node(0, 1, 0);
-      for (std::uint32_t i = 2; i < n; ++i) items.move(i - 1, i);
-      w = n - 1;
-    }
-    n = w;
+    n = merge_mutual_pairs(items, n, make_node);
     items.close(n);
   }
 

@@ -10,6 +10,10 @@
 #include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
 
+#if HLBVH_SIMD_SWEEP
+#include <emmintrin.h>
+#endif
+
 namespace hlbvh::pipeline {
 
 /// Tasks of at most this many clusters are finished by one thread.
@@ -88,6 +92,46 @@ struct SmallTopItems {
 };
 
 #if HLBVH_SIMD_SWEEP
+/// The host's SSE form of a nearest-neighbour pass over items kept one array per axis of
+/// halved coordinates (the small top tasks' items below, bottom_merge.hpp's): an item broadcast once, then
+/// its distances to four neighbours at a time, and the neighbours' side updated without a branch.
+namespace simd_clustering {
+
+struct Probe {
+  __m128 lx, ly, lz, hx, hy, hz, own;
+};
+
+inline Probe probe(const float* lo0, const float* lo1, const float* lo2, const float* hi0, const float* hi1,
+                   const float* hi2, const float* own, std::uint32_t i) {
+  return {_mm_set1_ps(lo0[i]), _mm_set1_ps(lo1[i]), _mm_set1_ps(lo2[i]), _mm_set1_ps(hi0[i]),
+          _mm_set1_ps(hi1[i]), _mm_set1_ps(hi2[i]), _mm_set1_ps(own[i])};
+}
+
+/// The distances (the union's half area less both own halves) from the probed item to items
+/// j0 .. j0 + 3; min and max take the neighbour first, as the plain forms do.
+inline __m128 distances(const Probe& p, const float* lo0, const float* lo1, const float* lo2, const float* hi0,
+                        const float* hi1, const float* hi2, const float* own, std::uint32_t j0, __m128 scale) {
+  const __m128 ex = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi0 + j0), p.hx), _mm_min_ps(_mm_loadu_ps(lo0 + j0), p.lx)), scale);
+  const __m128 ey = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi1 + j0), p.hy), _mm_min_ps(_mm_loadu_ps(lo1 + j0), p.ly)), scale);
+  const __m128 ez = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi2 + j0), p.hz), _mm_min_ps(_mm_loadu_ps(lo2 + j0), p.lz)), scale);
+  const __m128 area = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ey), _mm_mul_ps(ey, ez)), _mm_mul_ps(ez, ex));
+  return _mm_sub_ps(area, _mm_add_ps(p.own, _mm_loadu_ps(own + j0)));
+}
+
+/// The neighbours' side: item i becomes the nearest of each of items j0 .. j0 + 3 that it is
+/// strictly nearer to than its best so far.
+inline void update_neighbours(float* best, std::uint32_t* nearest, std::uint32_t j0, __m128 d, std::uint32_t i) {
+  const __m128 bj = _mm_loadu_ps(best + j0);
+  const __m128 win = _mm_cmplt_ps(d, bj);
+  _mm_storeu_ps(best + j0, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, bj)));
+  const __m128i wi = _mm_castps_si128(win);
+  const __m128i vi = _mm_set1_epi32(static_cast<std::int32_t>(i));
+  const __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nearest + j0));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
+}
+
+}  // namespace simd_clustering
+
 /// The host's form: the pass evaluates an item against its kTopMergeRadius right neighbours in
 /// two SSE vectors of four, from halved coordinates kept one array per axis (min and max commute
 /// with halving, so hi/2 - lo/2 of the union is exactly the plain form's), branch-free for the
@@ -139,25 +183,13 @@ struct SmallTopItems<core::SimdSweep> {
     for (std::uint32_t i = 0; i < n + kPad; ++i) best[i] = FLT_MAX;
     const __m128 scale = _mm_set1_ps(s.inv_scale);
     for (std::uint32_t i = 0; i + 1 < n; ++i) {
-      const __m128 lx = _mm_set1_ps(lo[0][i]), ly = _mm_set1_ps(lo[1][i]), lz = _mm_set1_ps(lo[2][i]);
-      const __m128 hx = _mm_set1_ps(hi[0][i]), hy = _mm_set1_ps(hi[1][i]), hz = _mm_set1_ps(hi[2][i]);
-      const __m128 oi = _mm_set1_ps(own[i]);
-      const __m128i vi = _mm_set1_epi32(static_cast<std::int32_t>(i));
+      const simd_clustering::Probe probe =
+          simd_clustering::probe(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], own, i);
       __m128 dmin = _mm_set1_ps(INFINITY);
       __m128i jmin = _mm_setzero_si128();
       for (std::uint32_t j0 = i + 1; j0 < i + 1 + kPad; j0 += 4) {
-        const __m128 ex = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi[0] + j0), hx), _mm_min_ps(_mm_loadu_ps(lo[0] + j0), lx)), scale);
-        const __m128 ey = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi[1] + j0), hy), _mm_min_ps(_mm_loadu_ps(lo[1] + j0), ly)), scale);
-        const __m128 ez = _mm_mul_ps(_mm_sub_ps(_mm_max_ps(_mm_loadu_ps(hi[2] + j0), hz), _mm_min_ps(_mm_loadu_ps(lo[2] + j0), lz)), scale);
-        const __m128 area = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ey), _mm_mul_ps(ey, ez)), _mm_mul_ps(ez, ex));
-        const __m128 d = _mm_sub_ps(area, _mm_add_ps(oi, _mm_loadu_ps(own + j0)));
-        // The neighbours' side: each lane is another neighbour.
-        const __m128 bj = _mm_loadu_ps(best + j0);
-        const __m128 win = _mm_cmplt_ps(d, bj);
-        _mm_storeu_ps(best + j0, _mm_or_ps(_mm_and_ps(win, d), _mm_andnot_ps(win, bj)));
-        const __m128i wi = _mm_castps_si128(win);
-        const __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nearest + j0));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
+        const __m128 d = simd_clustering::distances(probe, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], own, j0, scale);
+        simd_clustering::update_neighbours(best, nearest, j0, d, i);
         // This item's side, lane by lane: the second vector's neighbours lie further, so it
         // replaces a lane only when strictly nearer.
         const __m128 closer = _mm_cmplt_ps(d, dmin);
@@ -193,6 +225,33 @@ struct SmallTopItems<core::SimdSweep> {
   }
 };
 #endif
+
+/// One pass's merges of a clustering whose items know their nearest neighbours: each mutual
+/// pair becomes a node, make_node(i, j, at), at the lower position `at`, and the other items
+/// close up in place (the write position never passes the read one, and a pair's upper item is
+/// read before then). Returns how many items are left.
+template <class Items, class MakeNode>
+HLBVH_HD inline std::uint32_t merge_mutual_pairs(Items& items, std::uint32_t n, MakeNode&& make_node) {
+  std::uint32_t w = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::uint32_t j = items.nearest[i];
+    if (items.nearest[j] == i) {
+      if (j < i) continue;
+      make_node(i, j, w);
+    } else if (w != i) {
+      items.move(w, i);
+    }
+    ++w;
+  }
+  if (w == n) {
+    // Unreachable while distances are finite (the closest pair is mutual); should a box ever
+    // break that, the first two merge, so the clustering still ends.
+    make_node(0, 1, 0);
+    for (std::uint32_t i = 2; i < n; ++i) items.move(i - 1, i);
+    w = n - 1;
+  }
+  return w;
+}
 
 /// The whole subtree of a small task in one thread, by locally-ordered clustering (PLOC, Meister
 /// and Bittner 2018) of its clusters, which arrive in Morton order (the level passes partition
@@ -233,8 +292,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
   std::uint32_t next_id = v.node_id(begin + 1);
   while (n > 1) {
     items.find_nearest(n, v.tree.scale);
-    // Step: mutual pairs become nodes at the lower position; the items close up in place (the
-    // write position never passes the read one, and a pair's upper item is read before then).
+    // Step: mutual pairs become nodes at the lower position (merge_mutual_pairs).
     auto make_node = [&](std::uint32_t i, std::uint32_t j, std::uint32_t at) {
       const std::uint32_t id = next_id++;
       const Box merged = Sweep::merge(items.box[i], items.box[j]);
@@ -244,25 +302,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
       v.tree.update_from_boxes<Sweep>(id, items.box[i], items.box[j], merged);  // children made before it
       items.set(at, merged, id, v.tree.scale);
     };
-    std::uint32_t w = 0;
-    for (std::uint32_t i = 0; i < n; ++i) {
-      const std::uint32_t j = items.nearest[i];
-      if (items.nearest[j] == i) {
-        if (j < i) continue;
-        make_node(i, j, w);
-      } else if (w != i) {
-        items.move(w, i);
-      }
-      ++w;
-    }
-    if (w == n) {
-      // Unreachable while distances are finite (the closest pair is mutual); should a box ever
-      // break that, the first two merge, so the task still ends.
-      make_node(0, 1, 0);
-      for (std::uint32_t i = 2; i < n; ++i) items.move(i - 1, i);
-      w = n - 1;
-    }
-    n = w;
+    n = merge_mutual_pairs(items, n, make_node);
     items.close(n);
   }
   v.link(slot, items.ref[0]);
