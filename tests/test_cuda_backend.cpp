@@ -78,6 +78,7 @@ struct OptionSet {
   float traversal_cost = 1.0f;
   float intersection_cost = 1.0f;
   int bottom_merge_size = 0;
+  int size_bits = Options{}.size_bits;
 };
 
 const std::vector<OptionSet>& option_sets() {
@@ -89,7 +90,9 @@ const std::vector<OptionSet>& option_sets() {
       {"63bit/leaf16/quality", 63, 21, 32, 16},
       {"63bit/merge32", 63, 20, 16, 8, 1.0f, 1.0f, 32},
       {"30bit/cluster9/merge5/leaf1", 30, 9, 16, 1, 1.0f, 1.0f, 5},
-      {"fast", 30, 15, 8, 8},
+      {"63bit/size1", 63, 20, 16, 8, 1.0f, 1.0f, 0, 1},
+      {"30bit/size3", 30, 9, 16, 4, 1.0f, 1.0f, 0, 3},
+      {"fast/size2", 30, 15, 8, 8, 1.0f, 1.0f, 0, 2},
       {"one_cluster", 30, 0, 16, 4},
       {"every_code_a_cluster/64bins", 30, 30, 64, 2},
       {"63bit/every_code_a_cluster/2bins/leaf1024", 63, 63, 2, 1024},
@@ -107,6 +110,7 @@ Options options_of(const OptionSet& s) {
   o.traversal_cost = s.traversal_cost;
   o.intersection_cost = s.intersection_cost;
   o.bottom_merge_size = s.bottom_merge_size;
+  o.size_bits = s.size_bits;
   return o;
 }
 

@@ -46,6 +46,12 @@ std::vector<Variant> variants() {
   o.bottom_merge_size = 7;
   o.max_leaf_size = 2;
   v.push_back({"few-clusters-merge7-leaf2", o});
+  v.push_back({"fast", preset_options(Preset::fast)});
+  o = Options{};
+  o.morton_bits = 30;
+  o.cluster_bits = 9;
+  o.size_bits = 3;
+  v.push_back({"30bit-size3", o});
   return v;
 }
 
@@ -62,7 +68,7 @@ TEST(HlbvhProperties, ValidOnEveryGeneratedScene) {
       ++built;
     }
   }
-  EXPECT_EQ(built, 480);
+  EXPECT_EQ(built, 600);
 }
 
 TEST(HlbvhProperties, ClosestHitsMatchBruteForce) {

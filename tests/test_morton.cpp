@@ -1,7 +1,10 @@
 // Morton codes: the host's table-driven spread equals the arithmetic one a device uses, and
-// both put bit k of each axis at bit 3k (+2 for x, +1 for y) of the code.
+// both put bit k of each axis at bit 3k (+2 for x, +1 for y) of the code; the size classes of
+// extended codes sit below the cluster's position bits, the same on the host's SSE path.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <random>
 
@@ -53,6 +56,80 @@ TEST(Morton, CodeOfABoxIsTheCodeOfItsCentroid) {
   const core::MortonFrame flat = core::make_morton_frame({{1.0f, 1.0f, 1.0f}, {1.0f, 1.0f, 1.0f}});
   const core::Aabb at{{1.0f, 1.0f, 1.0f}, {1.0f, 1.0f, 1.0f}};
   EXPECT_EQ(core::morton_code_of_box<std::uint64_t>(at, flat), 0u);
+}
+
+TEST(Morton, SizeClassesAreSetByTheCellAboveThem) {
+  // 20 cluster bits, 2 of them the class: 18 position bits above, cells of 2^-6 of the
+  // extent, so the classes are boxes of at least 4 cells, 2 to 4, 1 to 2, and smaller.
+  const core::SizeField field = core::make_size_field(63, 20, 2);
+  EXPECT_EQ(field.bits, 2);
+  EXPECT_EQ(field.shift, 43);
+  const core::MortonFrame frame = core::make_morton_frame({{0, 0, 0}, {1, 1, 1}}, field);
+  const float cell = 1.0f / 64.0f;
+  auto class_of_edge = [&](float edge) { return core::size_class(0.5f * edge, frame); };
+  EXPECT_EQ(class_of_edge(1.0f), 0u);
+  EXPECT_EQ(class_of_edge(4.0f * cell), 0u);
+  EXPECT_EQ(class_of_edge(3.99f * cell), 1u);
+  EXPECT_EQ(class_of_edge(2.0f * cell), 1u);
+  EXPECT_EQ(class_of_edge(1.99f * cell), 2u);
+  EXPECT_EQ(class_of_edge(cell), 2u);
+  EXPECT_EQ(class_of_edge(0.99f * cell), 3u);
+  EXPECT_EQ(class_of_edge(0.0f), 3u);
+  EXPECT_EQ(class_of_edge(1e30f), 0u);
+  EXPECT_EQ(core::make_size_field(63, 20, 0).bits, 0);
+  // One bit: boxes of at least two cells, and the rest.
+  const core::MortonFrame one = core::make_morton_frame({{0, 0, 0}, {1, 1, 1}}, core::make_size_field(63, 19, 1));
+  EXPECT_EQ(core::size_class(0.5f * 2.0f * cell, one), 0u);
+  EXPECT_EQ(core::size_class(0.5f * 1.99f * cell, one), 1u);
+  EXPECT_EQ(core::size_class(0.0f, one), 1u);
+}
+
+TEST(Morton, SizeClassSitsBelowThePositionBitsOfTheCluster) {
+  const core::SizeField field = core::make_size_field(63, 20, 2);
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 1000; ++i) {
+    const std::uint64_t plain = rng() >> 1;  // 63 bits
+    const std::uint32_t cls = static_cast<std::uint32_t>(i & 3);
+    const std::uint64_t code = core::insert_size_class(plain, cls, field);
+    ASSERT_EQ(code >> 45, plain >> 45) << i;           // the 18 position bits of the cell
+    ASSERT_EQ((code >> 43) & 3u, cls) << i;            // then the class
+    ASSERT_EQ(code & ((1ull << 43) - 1), (plain & ((1ull << 45) - 1)) >> 2) << i;  // then the rest
+    ASSERT_LT(code, 1ull << 63) << i;
+  }
+  // 30-bit codes: 9 cluster bits, 3 of them the class.
+  const core::SizeField f30 = core::make_size_field(30, 9, 3);
+  const std::uint32_t plain30 = (1u << 30) - 1;
+  const std::uint32_t code30 = core::insert_size_class(plain30, 5u, f30);
+  EXPECT_EQ(code30 >> 24, 63u);
+  EXPECT_EQ((code30 >> 21) & 7u, 5u);
+  EXPECT_EQ(code30 & ((1u << 21) - 1), (1u << 21) - 1);
+}
+
+TEST(Morton, ExtendedCodeOfABoxIsItsCentroidCodeWithItsSizeClass) {
+  // The host's SSE path takes the largest half extent lane-wise; it must give the scalar
+  // result bit for bit, boxes of every size class and points included.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> coord(-3.0f, 5.0f), unit(0.0f, 1.0f);
+  const core::Aabb bounds{{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}};
+  for (int bits = 1; bits <= 3; ++bits) {
+    const core::MortonFrame f63 = core::make_morton_frame(bounds, core::make_size_field(63, 20, bits));
+    const core::MortonFrame f30 = core::make_morton_frame(bounds, core::make_size_field(30, 12, bits));
+    for (int i = 0; i < 30000; ++i) {
+      core::Aabb b;
+      b.lo = {coord(rng), coord(rng), coord(rng)};
+      const float scale = std::ldexp(1.0f, -static_cast<int>(rng() % 12));  // extents from 2^-12 to 1
+      b.hi = {b.lo.x + scale * unit(rng), b.lo.y + scale * unit(rng), b.lo.z + scale * unit(rng)};
+      if (i % 9 == 0) b.hi = b.lo;
+      const core::Vec3 h = core::half_extent(b.lo, b.hi);
+      const float half_max = std::max(h.x, std::max(h.y, h.z));
+      const std::uint64_t want63 =
+          core::insert_size_class(core::morton63(core::centroid(b), f63), core::size_class(half_max, f63), f63.size);
+      const std::uint32_t want30 =
+          core::insert_size_class(core::morton30(core::centroid(b), f30), core::size_class(half_max, f30), f30.size);
+      ASSERT_EQ(core::morton_code_of_box<std::uint64_t>(b, f63), want63) << bits << " " << i;
+      ASSERT_EQ(core::morton_code_of_box<std::uint32_t>(b, f30), want30) << bits << " " << i;
+    }
+  }
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "backend/cpu/cpu_backend.hpp"
+#include "hlbvh/build.hpp"
+#include "hlbvh/validate.hpp"
 #include "pipeline/build_params.hpp"
 #include "pipeline/run_pipeline.hpp"
 #include "support/reference_ploc.hpp"
@@ -99,6 +101,33 @@ TEST(Stages, MortonCodesAreSortedAndClustersAreTheirRuns) {
     ASSERT_EQ(s.num_clusters + 1, expected.size()) << "bits " << bits;
     for (std::size_t c = 0; c < expected.size(); ++c) ASSERT_EQ(s.cluster_begin.data()[c], expected[c]);
   }
+}
+
+TEST(Stages, SizeClassesMakeALargeTriangleItsOwnCluster) {
+  // Small triangles, one per cell of an 8^3 grid, and a large one centred on one of them: with
+  // plain codes it shares that cell's cluster; with size classes it is a cluster of its own,
+  // and the small ones keep theirs.
+  test::Scene scene;
+  auto centred = [&](float x, float y, float z, float r) { scene.add({x - r, y - r, z}, {x + r, y - r, z}, {x, y + r, z}); };
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j)
+      for (int k = 0; k < 8; ++k) centred((i + 0.5f) / 8, (j + 0.5f) / 8, (k + 0.5f) / 8, 1e-4f);
+  centred(4.5f / 8, 4.5f / 8, 4.5f / 8, 0.2f);
+  auto clusters = [&](int cluster_bits, int size_bits) {
+    Options o;
+    o.cluster_bits = cluster_bits;
+    o.size_bits = size_bits;
+    const Bvh bvh = build(scene.view(), o);
+    EXPECT_TRUE(validate(bvh, scene.view()).ok);
+    return bvh.stats.clusters;
+  };
+  EXPECT_EQ(clusters(18, 0), 512u);
+  EXPECT_EQ(clusters(20, 0), 512u);
+  EXPECT_EQ(clusters(18, 2), 513u);
+  EXPECT_EQ(clusters(20, 1), 513u);
+  EXPECT_EQ(clusters(1, 3), 3u);  // the halves along x, then the class: 2 + the large one
+  EXPECT_EQ(clusters(0, 2), 1u);  // no cell: classes by the whole scene, every box below it
+  EXPECT_EQ(clusters(62, 3), clusters(62, 1));  // one bit of room left in the code
 }
 
 /// Serial spatial-median emission of one range; returns the reference to the node.
@@ -222,7 +251,7 @@ TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
                                 test::teapot_stadium_scene(20000, 3), test::one_point_scene(3000, 4),
                                 test::grid_scene(100, 100, 5), equal, test::uniform_scene(1, 6),
                                 test::uniform_scene(40, 7)};
-  std::vector<Options> options(7);
+  std::vector<Options> options(9);
   options[1].cluster_bits = 3;   // few, large clusters: level passes first, then blocks
   options[2].max_leaf_size = 1;  // no collapse
   options[3].morton_bits = 30;
@@ -235,6 +264,10 @@ TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
   options[6].cluster_bits = 9;
   options[6].max_leaf_size = 1;
   options[6].bottom_merge_size = 12;
+  options[7].size_bits = 1;  // size classes after the cluster bits (change 58)
+  options[8].morton_bits = 30;
+  options[8].cluster_bits = 9;
+  options[8].size_bits = 3;
   for (const test::Scene& scene : scenes) {
     for (std::size_t k = 0; k < options.size(); ++k) {
       const Options& o = options[k];

@@ -51,8 +51,8 @@ void print_table(const BuildReport& r) {
   row("excluded", grouped(s.excluded));
   row("builder", fmt::format("{} ({}, {} threads, preset {})", s.builder, s.backend, r.threads,
                              r.preset));
-  row("options", fmt::format("morton_bits={} cluster_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={}",
-                             r.options.morton_bits, r.options.cluster_bits, r.options.sah_bins,
+  row("options", fmt::format("morton_bits={} cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={}",
+                             r.options.morton_bits, r.options.cluster_bits, r.options.size_bits, r.options.sah_bins,
                              r.options.bottom_merge_size, r.options.max_leaf_size));
   row("runs", fmt::format("{} timed after 1 warm-up; median shown", r.repeat));
   row("load ms (not timed)", fmt::format("{:.2f}", r.load_ms));
@@ -86,6 +86,7 @@ void print_json(const BuildReport& r) {
   j["preset"] = r.preset;
   j["options"] = {{"morton_bits", r.options.morton_bits},
                   {"cluster_bits", r.options.cluster_bits},
+                  {"size_bits", r.options.size_bits},
                   {"sah_bins", r.options.sah_bins},
                   {"bottom_merge_size", r.options.bottom_merge_size},
                   {"max_leaf_size", r.options.max_leaf_size},

@@ -20,11 +20,24 @@ struct Options {
   /// cost a partition pass per level; 63 bits cost little more to sort on the CPU (a 32-bit
   /// radix sort, then short runs in cache) and give the same quality (docs/PERFORMANCE.md).
   int morton_bits = 63;
-  /// Top Morton bits that define a cluster (the seed used 15; with cubic Morton cells 20 keeps
-  /// the SAH within 1.10x of a full sweep on the shared meshes, 18 did not: docs/PERFORMANCE.md).
-  /// 0 puts every primitive in one cluster
-  /// (a pure spatial-median build); `morton_bits` makes every distinct code its own cluster.
+  /// Top Morton bits that define a cluster's cell (the seed used 15; with cubic Morton cells 20
+  /// keeps the SAH within 1.10x of a full sweep on the shared meshes, 18 and 19 did not on
+  /// evenly tessellated ones: docs/PERFORMANCE.md). 0 puts every primitive in one cell (with
+  /// `size_bits` 0 a pure spatial-median build); `morton_bits` makes every distinct code its
+  /// own cluster.
   int cluster_bits = 20;
+  /// Bits of each primitive's size class in its Morton code, right after the cell's
+  /// `cluster_bits` (extended Morton codes, after Vinkler et al. 2017), 0 to 3 (fewer where
+  /// `morton_bits - cluster_bits` leaves less room). A cluster is then a cell and a size class,
+  /// the classes set by the cell's edge e: one bit splits boxes of at least 2e from smaller
+  /// ones, two bits give [4e, inf), [2e, 4e), [e, 2e) and below e. The SAH top level then
+  /// places a cell's large triangles apart from its small ones instead of the spatial median
+  /// mixing them: SAH 3% lower on samurai_monastery and a city scene, 7% on a soup of mixed
+  /// sizes, the same on evenly tessellated meshes, for a few percent more clusters and ~30
+  /// instructions per primitive in the Morton stage (docs/PERFORMANCE.md, change 58). 0 (the
+  /// balanced default, which is tuned for build speed) gives plain Morton codes; the fast
+  /// preset uses 2, the quality preset 1.
+  int size_bits = 0;
   /// Bins per axis of the binned-SAH top level over the clusters, 2 to 64.
   int sah_bins = 16;
   /// Bottom-level ranges of 2 to this many primitives (at most 32) are built bottom-up by

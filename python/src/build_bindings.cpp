@@ -24,7 +24,7 @@ using namespace nb::literals;
 namespace {
 
 constexpr const char* kOptionNames =
-    "morton_bits, cluster_bits, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
+    "morton_bits, cluster_bits, size_bits, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
     "threads";
 
 bool is_number(nb::handle v) { return !nb::isinstance<nb::bool_>(v) && (nb::isinstance<nb::int_>(v) || nb::isinstance<nb::float_>(v)); }
@@ -50,6 +50,7 @@ Options parse_options(const char* function, const std::string& preset, const nb:
     const std::string key = nb::cast<std::string>(k);
     if (key == "morton_bits") o.morton_bits = int_option(key, v);
     else if (key == "cluster_bits") o.cluster_bits = int_option(key, v);
+    else if (key == "size_bits") o.size_bits = int_option(key, v);
     else if (key == "sah_bins") o.sah_bins = int_option(key, v);
     else if (key == "bottom_merge_size") o.bottom_merge_size = int_option(key, v);
     else if (key == "max_leaf_size") o.max_leaf_size = int_option(key, v);
@@ -153,7 +154,8 @@ Args:
     preset: 'fast', 'balanced' (the defaults) or 'quality'; the options below override it.
     builder: 'hlbvh', or 'sweep' (a serial full-sweep SAH builder, the quality yardstick; host
         only).
-    **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20), sah_bins
+    **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20), size_bits
+        (0..3, default 0; size-class bits after the cluster bits), sah_bins
         (2..64, 16), bottom_merge_size (0 = off or 2..32, 0; bottom ranges that small are built by
         merging nearest neighbours), max_leaf_size (1..1024, 8), traversal_cost (1.0),
         intersection_cost (1.0), threads (0 = all cores). An unknown name is a TypeError.
@@ -282,6 +284,7 @@ void register_build(nb::module_& m) {
         nb::dict d;
         d["morton_bits"] = o.morton_bits;
         d["cluster_bits"] = o.cluster_bits;
+        d["size_bits"] = o.size_bits;
         d["sah_bins"] = o.sah_bins;
         d["bottom_merge_size"] = o.bottom_merge_size;
         d["max_leaf_size"] = o.max_leaf_size;

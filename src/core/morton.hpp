@@ -1,4 +1,5 @@
-// Morton codes of centroids quantised in the centroid bounds: 30 bits (10 per axis) or 63 (21).
+// Morton codes of centroids quantised in the centroid bounds: 30 bits (10 per axis) or 63 (21),
+// optionally extended by a few bits of each primitive's size class (below).
 #pragma once
 
 #include <cstdint>
@@ -59,21 +60,81 @@ HLBVH_HD inline std::uint64_t spread_21(std::uint32_t v) {
 #endif
 }
 
+/// Where a code carries its primitive's size class (extended Morton codes, after Vinkler,
+/// Bittner and Havran 2017): `bits` bits just below the code's top `above` position bits, the
+/// position bits below them shifted down by `bits` (their lowest `bits` dropped). With the class
+/// as the last bits of the cluster key, a cell's primitives of very different sizes become
+/// different clusters, which the SAH top level places apart, instead of one cluster whose
+/// spatial-median bottom mixes a large triangle with many small ones.
+struct SizeField {
+  int bits = 0;    // 0: plain codes
+  int shift = 0;   // the class's lowest bit in the code
+  int level0 = 0;  // boxes whose largest half extent is at least 2^-level0 of the frame's are class 0
+  // Derived: the biased float exponent of class 0's bound, the last class, the code bits kept in
+  // place (above the field) and the field's low mask (where the shifted position bits go).
+  int exponent0 = 0;
+  int last = 0;
+  std::uint64_t keep = 0;
+  std::uint64_t below = 0;
+};
+
+/// The size field of codes of `key_bits` bits whose top `cluster_bits` make a cluster key, of
+/// which the last `size_bits` (b) are the class. The classes are set by the edge e of the cell
+/// of the position bits above them (its longest, when they do not divide by three): boxes of
+/// at least 2^b e, then classes that halve down to the last, below 2 e (one bit), e (two bits)
+/// or e / 2 (three).
+inline SizeField make_size_field(int key_bits, int cluster_bits, int size_bits) {
+  if (size_bits <= 0) return {};
+  const int above = cluster_bits - size_bits;
+  const int shift = key_bits - cluster_bits;
+  const int level0 = above / 3 - size_bits;
+  const std::uint64_t below = (std::uint64_t{1} << shift) - 1;
+  const std::uint64_t field_and_below = (std::uint64_t{1} << (shift + size_bits)) - 1;
+  return {size_bits, shift, level0, 127 - level0, (1 << size_bits) - 1, ~field_and_below, below};
+}
+
 /// The quantisation of the centroid bounds: a point p maps to (p - lo) / (hi - lo) per axis,
 /// computed on halves so that no intermediate overflows.
 struct MortonFrame {
   Vec3 half_lo;   // lo / 2
   Vec3 inv_half;  // 1 / ((hi - lo) / 2), 0 on a flat axis
+  SizeField size;
 };
 
 /// Cubic cells: one scale for all axes (the largest extent). Stretching each axis to the unit
 /// interval instead would make the cells of a flat scene (terrain) thin slabs, and the spatial
 /// median would then split the flat axis first, which costs dearly in SAH.
-HLBVH_HD inline MortonFrame make_morton_frame(const Aabb& centroid_bounds) {
+HLBVH_HD inline MortonFrame make_morton_frame(const Aabb& centroid_bounds, SizeField size = {}) {
   const Vec3 h = half_extent(centroid_bounds.lo, centroid_bounds.hi);
   const float inv = inverse_or_zero(max_f(h.x, max_f(h.y, h.z)));
   return {{centroid_bounds.lo.x * 0.5f, centroid_bounds.lo.y * 0.5f, centroid_bounds.lo.z * 0.5f},
-          {inv, inv, inv}};
+          {inv, inv, inv},
+          size};
+}
+
+/// The size class of a box whose largest half extent is `half_max`: from the binary exponent of
+/// its ratio to the frame's half extent, so exact on every backend; 0 for the largest boxes,
+/// 2^bits - 1 for the smallest (a point included).
+HLBVH_HD inline std::uint32_t size_class(float half_max, const MortonFrame& f) {
+  const float ratio = half_max * f.inv_half.x;
+  std::uint32_t u;
+#if HLBVH_DEVICE_CODE
+  u = __float_as_uint(ratio);
+#else
+  __builtin_memcpy(&u, &ratio, 4);
+#endif
+  // ratio in [2^-k, 2^-k+1) has biased exponent 127 - k: class k - level0, clamped.
+  int level = f.size.exponent0 - static_cast<int>(u >> 23);
+  level = level > 0 ? level : 0;
+  level = level < f.size.last ? level : f.size.last;
+  return static_cast<std::uint32_t>(level);
+}
+
+/// A plain code with the size class put in its field (SizeField).
+template <class Key>
+HLBVH_HD inline Key insert_size_class(Key code, std::uint32_t cls, const SizeField& s) {
+  return (code & static_cast<Key>(s.keep)) | (static_cast<Key>(cls) << s.shift) |
+         ((code >> s.bits) & static_cast<Key>(s.below));
 }
 
 /// Cell of coordinate c on one axis, in [0, 2^bits).
@@ -119,7 +180,10 @@ HLBVH_HD inline std::uint64_t morton_code<std::uint64_t>(const Vec3& p, const Mo
 /// quantize(), so the same code.
 template <class Key>
 HLBVH_HD inline Key morton_code_of_box(const Aabb& b, const MortonFrame& f) {
-  return morton_code<Key>(centroid(b), f);
+  const Key code = morton_code<Key>(centroid(b), f);
+  if (f.size.bits == 0) return code;
+  const Vec3 h = half_extent(b.lo, b.hi);
+  return insert_size_class(code, size_class(max_f(h.x, max_f(h.y, h.z)), f), f.size);
 }
 #if HLBVH_SIMD_MORTON
 template <>
@@ -137,7 +201,14 @@ inline std::uint64_t morton_code_of_box<std::uint64_t>(const Aabb& b, const Mort
   const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
   const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
   const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
-  return (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
+  const std::uint64_t code = (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
+  if (f.size.bits == 0) return code;
+  // The largest half extent, hi/2 - lo/2 as half_extent() computes it, over lanes 0-2 (lane 3
+  // mixes two coordinates of the box and is left out).
+  const SimdSweep::Box box = SimdSweep::load(b);
+  const __m128 h = _mm_sub_ps(_mm_mul_ps(box.hi, _mm_set1_ps(0.5f)), _mm_mul_ps(box.lo, _mm_set1_ps(0.5f)));
+  const __m128 hm = _mm_max_ss(_mm_shuffle_ps(h, h, _MM_SHUFFLE(1, 1, 1, 1)), _mm_shuffle_ps(h, h, _MM_SHUFFLE(2, 2, 2, 2)));
+  return insert_size_class(code, size_class(_mm_cvtss_f32(_mm_max_ss(h, hm)), f), f.size);
 }
 #endif
 

@@ -2,6 +2,7 @@
 // and statistics. No device code here.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 
@@ -19,7 +20,9 @@ namespace hlbvh::pipeline {
 inline constexpr std::size_t kMaxPrimitives = std::size_t{1} << 30;
 
 inline BuildParams build_params(const Options& o) {
-  return BuildParams{o.morton_bits, o.cluster_bits, o.sah_bins,
+  // The size classes follow the cluster's position bits, as far as the code has room.
+  const int size_bits = std::min(o.size_bits, o.morton_bits - o.cluster_bits);
+  return BuildParams{o.morton_bits, o.cluster_bits + size_bits, size_bits, o.sah_bins,
                      core::CostModel{o.traversal_cost, o.intersection_cost,
                                      static_cast<std::uint32_t>(o.max_leaf_size)},
                      static_cast<std::uint32_t>(o.bottom_merge_size)};

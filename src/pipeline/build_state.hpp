@@ -17,7 +17,8 @@ namespace hlbvh::pipeline {
 /// Parameters every stage may read, fixed before the build starts.
 struct BuildParams {
   int morton_bits;
-  int cluster_bits;
+  int cluster_bits;  // of a cluster's key: Options::cluster_bits position bits, then size_bits
+  int size_bits;     // the size class's bits (core::SizeField), 0 for plain Morton codes
   int sah_bins;
   core::CostModel cost;
   std::uint32_t bottom_merge_size;  // Options::bottom_merge_size
