@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "core/aabb.hpp"
 #include "core/sweep_box.hpp"
@@ -175,20 +176,12 @@ HLBVH_HD inline std::uint64_t morton_code<std::uint64_t>(const Vec3& p, const Mo
   return morton63(p, f);
 }
 
-/// The code of a box's centroid. On the host (SSE2) the centroid (SimdSweep's) and the three
-/// cells are computed lane-wise: the same IEEE operations in the same order as centroid() and
-/// quantize(), so the same code.
-template <class Key>
-HLBVH_HD inline Key morton_code_of_box(const Aabb& b, const MortonFrame& f) {
-  const Key code = morton_code<Key>(centroid(b), f);
-  if (f.size.bits == 0) return code;
-  const Vec3 h = half_extent(b.lo, b.hi);
-  return insert_size_class(code, size_class(max_f(h.x, max_f(h.y, h.z)), f), f.size);
-}
 #if HLBVH_SIMD_MORTON
-template <>
-inline std::uint64_t morton_code_of_box<std::uint64_t>(const Aabb& b, const MortonFrame& f) {
-  const __m128 c = SimdSweep::centroid_point(SimdSweep::load(b)).lo;
+namespace detail {
+/// The 63-bit code of the box's centroid, the centroid (SimdSweep's) and the three cells
+/// computed lane-wise: the same IEEE operations in the same order as centroid() and quantize().
+inline std::uint64_t simd_code63(const SimdSweep::Box& box, const MortonFrame& f) {
+  const __m128 c = SimdSweep::centroid_point(box).lo;
   // Lane 3 gets frame zeros, so it computes 0 whatever the box holds there.
   const __m128 half_lo = _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f);
   const __m128 inv_half = _mm_setr_ps(f.inv_half.x, f.inv_half.y, f.inv_half.z, 0.0f);
@@ -201,15 +194,36 @@ inline std::uint64_t morton_code_of_box<std::uint64_t>(const Aabb& b, const Mort
   const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
   const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
   const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
-  const std::uint64_t code = (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
-  if (f.size.bits == 0) return code;
-  // The largest half extent, hi/2 - lo/2 as half_extent() computes it, over lanes 0-2 (lane 3
-  // mixes two coordinates of the box and is left out).
-  const SimdSweep::Box box = SimdSweep::load(b);
-  const __m128 h = _mm_sub_ps(_mm_mul_ps(box.hi, _mm_set1_ps(0.5f)), _mm_mul_ps(box.lo, _mm_set1_ps(0.5f)));
-  const __m128 hm = _mm_max_ss(_mm_shuffle_ps(h, h, _MM_SHUFFLE(1, 1, 1, 1)), _mm_shuffle_ps(h, h, _MM_SHUFFLE(2, 2, 2, 2)));
-  return insert_size_class(code, size_class(_mm_cvtss_f32(_mm_max_ss(h, hm)), f), f.size);
+  return (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
 }
+
+/// The box's largest half extent, hi/2 - lo/2 as half_extent() computes it, over lanes 0-2
+/// (lane 3 mixes two coordinates of the box and is left out).
+inline float simd_half_max(const SimdSweep::Box& box) {
+  const __m128 h = _mm_sub_ps(_mm_mul_ps(box.hi, _mm_set1_ps(0.5f)), _mm_mul_ps(box.lo, _mm_set1_ps(0.5f)));
+  const __m128 yz = _mm_max_ss(_mm_shuffle_ps(h, h, _MM_SHUFFLE(1, 1, 1, 1)), _mm_shuffle_ps(h, h, _MM_SHUFFLE(2, 2, 2, 2)));
+  return _mm_cvtss_f32(_mm_max_ss(h, yz));
+}
+}  // namespace detail
 #endif
+
+/// The code of a box's centroid, with the box's size class when the frame has a size field
+/// (kSized = false: a stage that knows it has none skips the test). On the host (SSE2) the
+/// 63-bit code's arithmetic runs lane-wise, with the same result.
+template <class Key, bool kSized = true>
+HLBVH_HD inline Key morton_code_of_box(const Aabb& b, const MortonFrame& f) {
+#if HLBVH_SIMD_MORTON
+  if constexpr (std::is_same_v<Key, std::uint64_t>) {
+    const SimdSweep::Box box = SimdSweep::load(b);
+    const std::uint64_t code = detail::simd_code63(box, f);
+    if (!kSized || f.size.bits == 0) return code;
+    return insert_size_class(code, size_class(detail::simd_half_max(box), f), f.size);
+  }
+#endif
+  const Key code = morton_code<Key>(centroid(b), f);
+  if (!kSized || f.size.bits == 0) return code;
+  const Vec3 h = half_extent(b.lo, b.hi);
+  return insert_size_class(code, size_class(max_f(h.x, max_f(h.y, h.z)), f), f.size);
+}
 
 }  // namespace hlbvh::core

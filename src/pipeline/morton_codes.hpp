@@ -14,7 +14,11 @@ void compute_morton_codes(B& be, BuildState<B, Key>& s) {
       s.centroid_bounds, core::make_size_field(s.params.morton_bits, s.params.cluster_bits, s.params.size_bits));
   const core::Aabb* bx = s.boxes.data();
   Key* codes = s.codes.data();
-  be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) { codes[i] = core::morton_code_of_box<Key>(bx[i], frame); });
+  // Two loops rather than a test per code: plain codes (the default) pay nothing for the field.
+  if (frame.size.bits == 0)
+    be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) { codes[i] = core::morton_code_of_box<Key, false>(bx[i], frame); });
+  else
+    be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) { codes[i] = core::morton_code_of_box<Key, true>(bx[i], frame); });
 }
 
 }  // namespace hlbvh::pipeline
