@@ -37,7 +37,7 @@ struct Args {
   int repeat = 7;
   std::string json;
   std::string preset = "balanced";
-  std::optional<int> cluster_bits, size_bits, morton_bits, sah_bins, max_leaf_size, bottom_merge_size;
+  std::optional<int> cluster_bits, extra_cluster_bits, size_bits, morton_bits, sah_bins, max_leaf_size, bottom_merge_size;
   int embree_min_leaf_size = 1;
   std::string embree_config;
   bool no_sweep = false;
@@ -66,6 +66,7 @@ std::vector<std::string> default_meshes() {
 Options options_from(const Args& a, int threads) {
   Options o = preset_options(parse_preset(a.preset));
   if (a.cluster_bits) o.cluster_bits = *a.cluster_bits;
+  if (a.extra_cluster_bits) o.extra_cluster_bits = *a.extra_cluster_bits;
   if (a.size_bits) o.size_bits = *a.size_bits;
   if (a.morton_bits) o.morton_bits = *a.morton_bits;
   if (a.sah_bins) o.sah_bins = *a.sah_bins;
@@ -78,8 +79,8 @@ Options options_from(const Args& a, int threads) {
 }
 
 std::string describe(const Options& o, const std::string& preset) {
-  return fmt::format("preset {}, morton_bits={} cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={} threads={}",
-                     preset, o.morton_bits, o.cluster_bits, o.size_bits, o.sah_bins, o.bottom_merge_size, o.max_leaf_size,
+  return fmt::format("preset {}, morton_bits={} cluster_bits={} extra_cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={} threads={}",
+                     preset, o.morton_bits, o.cluster_bits, o.extra_cluster_bits, o.size_bits, o.sah_bins, o.bottom_merge_size, o.max_leaf_size,
                      o.threads);
 }
 
@@ -222,6 +223,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   auto set = [](std::optional<int>& field) { return [&field](int v) { field = v; }; };
   app.add_option_function<int>("--cluster-bits", set(args.cluster_bits), "top Morton bits of a cluster");
+  app.add_option_function<int>("--extra-cluster-bits", set(args.extra_cluster_bits), "more cluster bits for large clusters, 0 to 4");
   app.add_option_function<int>("--size-bits", set(args.size_bits), "size-class bits after the cluster bits, 0 to 3");
   app.add_option_function<int>("--morton-bits", set(args.morton_bits), "30 or 63");
   app.add_option_function<int>("--sah-bins", set(args.sah_bins), "SAH bins per axis, 2 to 64");

@@ -13,6 +13,7 @@ Options preset_options(Preset preset) {
   switch (preset) {
     case Preset::fast:
       o.cluster_bits = 15;
+      o.extra_cluster_bits = 0;  // large clusters on purpose: the fewest top-level items
       o.size_bits = 2;  // without size classes: SAH 1.23x the sweep on samurai, 1.14x on cocoa (change 58)
       o.sah_bins = 8;
       break;
@@ -21,6 +22,7 @@ Options preset_options(Preset preset) {
     case Preset::quality:
       o.morton_bits = 63;
       o.cluster_bits = 21;
+      o.extra_cluster_bits = 0;  // with merging at the bottom, finer cells measured worse on cocoa (change 59)
       o.size_bits = 1;           // 0.5-2% lower SAH on four of the five shared meshes (change 58)
       o.bottom_merge_size = 32;  // 32 bins measured worse SAH on fg_hawaii and cocoa (change 57)
       break;
@@ -47,6 +49,8 @@ void check_options(const Options& o) {
   require(o.cluster_bits >= 0 && o.cluster_bits <= o.morton_bits,
           "cluster_bits must be between 0 and morton_bits (" + std::to_string(o.morton_bits) +
               "), got " + std::to_string(o.cluster_bits));
+  require(o.extra_cluster_bits >= 0 && o.extra_cluster_bits <= 4,
+          "extra_cluster_bits must be between 0 and 4, got " + std::to_string(o.extra_cluster_bits));
   require(o.size_bits >= 0 && o.size_bits <= 3, "size_bits must be between 0 and 3, got " + std::to_string(o.size_bits));
   require(o.sah_bins >= 2 && o.sah_bins <= 64,
           "sah_bins must be between 2 and 64, got " + std::to_string(o.sah_bins));

@@ -104,6 +104,8 @@ TEST(BuildErrors, OptionsThatCannotBeHonouredAreErrors) {
     o.cluster_bits = 31;
   });
   bad([](Options& o) { o.cluster_bits = -1; });
+  bad([](Options& o) { o.extra_cluster_bits = -1; });
+  bad([](Options& o) { o.extra_cluster_bits = 5; });
   bad([](Options& o) { o.size_bits = -1; });
   bad([](Options& o) { o.size_bits = 4; });
   bad([](Options& o) { o.sah_bins = 1; });

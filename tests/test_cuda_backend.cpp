@@ -79,6 +79,7 @@ struct OptionSet {
   float intersection_cost = 1.0f;
   int bottom_merge_size = 0;
   int size_bits = Options{}.size_bits;
+  int extra_cluster_bits = Options{}.extra_cluster_bits;
 };
 
 const std::vector<OptionSet>& option_sets() {
@@ -92,6 +93,7 @@ const std::vector<OptionSet>& option_sets() {
       {"30bit/cluster9/merge5/leaf1", 30, 9, 16, 1, 1.0f, 1.0f, 5},
       {"63bit/size1", 63, 20, 16, 8, 1.0f, 1.0f, 0, 1},
       {"30bit/size3", 30, 9, 16, 4, 1.0f, 1.0f, 0, 3},
+      {"63bit/cluster3/extra4", 63, 3, 16, 8, 1.0f, 1.0f, 0, 0, 4},
       {"fast/size2", 30, 15, 8, 8, 1.0f, 1.0f, 0, 2},
       {"one_cluster", 30, 0, 16, 4},
       {"every_code_a_cluster/64bins", 30, 30, 64, 2},
@@ -111,6 +113,7 @@ Options options_of(const OptionSet& s) {
   o.intersection_cost = s.intersection_cost;
   o.bottom_merge_size = s.bottom_merge_size;
   o.size_bits = s.size_bits;
+  o.extra_cluster_bits = s.extra_cluster_bits;
   return o;
 }
 
@@ -124,6 +127,7 @@ void expect_same_tree(const TriangleMeshView& view, const Options& o, const std:
   EXPECT_EQ(gpu.stats.backend, "cuda") << what;
   EXPECT_EQ(gpu.stats.excluded, cpu.stats.excluded) << what;
   EXPECT_EQ(gpu.stats.clusters, cpu.stats.clusters) << what;
+  EXPECT_EQ(gpu.stats.cluster_bits, cpu.stats.cluster_bits) << what;
   EXPECT_EQ(gpu.stats.morton_collision_rate, cpu.stats.morton_collision_rate) << what;
   if (view.triangle_count() > 0) EXPECT_GT(gpu.stats.peak_bytes, 0u) << what;
 }

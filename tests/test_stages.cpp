@@ -13,6 +13,7 @@
 #include "hlbvh/build.hpp"
 #include "hlbvh/validate.hpp"
 #include "pipeline/build_params.hpp"
+#include "pipeline/clusters.hpp"
 #include "pipeline/run_pipeline.hpp"
 #include "support/reference_ploc.hpp"
 #include "support/scenes.hpp"
@@ -59,6 +60,7 @@ Options with_clusters(int bits) {
   Options o;
   o.morton_bits = 30;
   o.cluster_bits = bits;
+  o.extra_cluster_bits = 0;  // exactly these bits
   return o;
 }
 
@@ -117,6 +119,7 @@ TEST(Stages, SizeClassesMakeALargeTriangleItsOwnCluster) {
     Options o;
     o.cluster_bits = cluster_bits;
     o.size_bits = size_bits;
+    o.extra_cluster_bits = 0;  // the cells as given
     const Bvh bvh = build(scene.view(), o);
     EXPECT_TRUE(validate(bvh, scene.view()).ok);
     return bvh.stats.clusters;
@@ -128,6 +131,38 @@ TEST(Stages, SizeClassesMakeALargeTriangleItsOwnCluster) {
   EXPECT_EQ(clusters(1, 3), 3u);  // the halves along x, then the class: 2 + the large one
   EXPECT_EQ(clusters(0, 2), 1u);  // no cell: classes by the whole scene, every box below it
   EXPECT_EQ(clusters(62, 3), clusters(62, 1));  // one bit of room left in the code
+}
+
+TEST(Stages, ExtraClusterBitsWhileClustersAreLarge) {
+  // The key takes one bit more at a time, up to extra_cluster_bits, while the mean cluster holds
+  // more than kMeanClusterTarget primitives; the tree is then the one of that many fixed bits.
+  const test::Scene scene = test::uniform_scene(20000, 21);
+  auto build_with = [&](int bits, int extra) {
+    Options o;
+    o.cluster_bits = bits;
+    o.extra_cluster_bits = extra;
+    return build(scene.view(), o);
+  };
+  for (int base : {3, 8, 9, 12}) {
+    for (int extra : {1, 2, 4}) {
+      int want = base + extra;
+      for (int b = base; b < base + extra; ++b) {
+        if (20000u <= pipeline::kMeanClusterTarget * build_with(b, 0).stats.clusters) {
+          want = b;
+          break;
+        }
+      }
+      const Bvh got = build_with(base, extra);
+      const Bvh fixed = build_with(want, 0);
+      SCOPED_TRACE("base " + std::to_string(base) + " extra " + std::to_string(extra));
+      EXPECT_EQ(got.stats.cluster_bits, want);
+      EXPECT_EQ(got.stats.clusters, fixed.stats.clusters);
+      EXPECT_TRUE(std::equal(got.nodes.begin(), got.nodes.end(), fixed.nodes.begin(), fixed.nodes.end(),
+                             [](const Node& a, const Node& b) { return std::memcmp(&a, &b, sizeof a) == 0; }));
+    }
+  }
+  EXPECT_EQ(build_with(12, 2).stats.cluster_bits, 12);  // clusters of ~5: the base key
+  EXPECT_EQ(build_with(0, 4).stats.clusters, 1u);        // cluster_bits 0 keeps one cluster
 }
 
 /// Serial spatial-median emission of one range; returns the reference to the node.

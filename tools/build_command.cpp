@@ -98,6 +98,7 @@ Options options_from(const BuildArgs& args) {
   if (args.threads) o.threads = *args.threads;
   if (args.max_leaf_size) o.max_leaf_size = *args.max_leaf_size;
   if (args.cluster_bits) o.cluster_bits = *args.cluster_bits;
+  if (args.extra_cluster_bits) o.extra_cluster_bits = *args.extra_cluster_bits;
   if (args.size_bits) o.size_bits = *args.size_bits;
   if (args.morton_bits) o.morton_bits = *args.morton_bits;
   if (args.sah_bins) o.sah_bins = *args.sah_bins;
@@ -132,6 +133,8 @@ CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
                                 "largest leaf, 1 to 1024");
   cmd->add_option_function<int>("--cluster-bits", set(args.cluster_bits),
                                 "top Morton bits that define a cluster");
+  cmd->add_option_function<int>("--extra-cluster-bits", set(args.extra_cluster_bits),
+                                "up to this many more cluster bits while clusters average over 24 primitives, 0 to 4");
   cmd->add_option_function<int>("--size-bits", set(args.size_bits),
                                 "size-class bits after the cluster bits, 0 to 3 (0: plain Morton codes)");
   cmd->add_option_function<int>("--morton-bits", set(args.morton_bits), "30 or 63");

@@ -51,8 +51,8 @@ void print_table(const BuildReport& r) {
   row("excluded", grouped(s.excluded));
   row("builder", fmt::format("{} ({}, {} threads, preset {})", s.builder, s.backend, r.threads,
                              r.preset));
-  row("options", fmt::format("morton_bits={} cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={}",
-                             r.options.morton_bits, r.options.cluster_bits, r.options.size_bits, r.options.sah_bins,
+  row("options", fmt::format("morton_bits={} cluster_bits={} extra_cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={}",
+                             r.options.morton_bits, r.options.cluster_bits, r.options.extra_cluster_bits, r.options.size_bits, r.options.sah_bins,
                              r.options.bottom_merge_size, r.options.max_leaf_size));
   row("runs", fmt::format("{} timed after 1 warm-up; median shown", r.repeat));
   row("load ms (not timed)", fmt::format("{:.2f}", r.load_ms));
@@ -68,7 +68,7 @@ void print_table(const BuildReport& r) {
     hist += fmt::format("{}{}:{}", hist.empty() ? "" : " ", size, count);
   }
   row("leaf sizes (size:n)", hist.empty() ? "-" : hist);
-  row("clusters", grouped(s.clusters));
+  row("clusters", fmt::format("{} ({} bits)", grouped(s.clusters), s.cluster_bits));
   row("Morton collisions", fmt::format("{:.3f}%", 100.0 * s.morton_collision_rate));
   row("peak bytes", fmt::format("{} ({:.1f} B/triangle)", grouped(s.peak_bytes),
                                 bytes_per_triangle(r)));
@@ -86,6 +86,7 @@ void print_json(const BuildReport& r) {
   j["preset"] = r.preset;
   j["options"] = {{"morton_bits", r.options.morton_bits},
                   {"cluster_bits", r.options.cluster_bits},
+                  {"extra_cluster_bits", r.options.extra_cluster_bits},
                   {"size_bits", r.options.size_bits},
                   {"sah_bins", r.options.sah_bins},
                   {"bottom_merge_size", r.options.bottom_merge_size},
@@ -107,6 +108,7 @@ void print_json(const BuildReport& r) {
   for (const auto& [size, count] : r.shape.leaf_size_histogram) hist[std::to_string(size)] = count;
   j["leaf_size_histogram"] = hist;
   j["clusters"] = s.clusters;
+  j["cluster_bits"] = s.cluster_bits;
   j["morton_collision_rate"] = s.morton_collision_rate;
   j["peak_bytes"] = s.peak_bytes;
   j["peak_bytes_per_triangle"] = bytes_per_triangle(r);

@@ -26,6 +26,13 @@ struct Options {
   /// `size_bits` 0 a pure spatial-median build); `morton_bits` makes every distinct code its
   /// own cluster.
   int cluster_bits = 20;
+  /// Up to this many cluster bits more than `cluster_bits` (0 to 4), taken one at a time while
+  /// the mean cluster holds more than 24 primitives: a dense mesh (many primitives per cell)
+  /// gets finer cells, so that the SAH top level rather than the spatial median builds more of
+  /// its tree. A 1.28M-triangle sphere went from 1.105x to 1.091x the full sweep's SAH with
+  /// it; meshes whose clusters are small keep their cells (docs/PERFORMANCE.md, change 59).
+  /// `BuildStats::cluster_bits` reports the bits used; `cluster_bits` 0 keeps one cluster.
+  int extra_cluster_bits = 2;
   /// Bits of each primitive's size class in its Morton code, right after the cell's
   /// `cluster_bits` (extended Morton codes, after Vinkler et al. 2017), 0 to 3 (fewer where
   /// `morton_bits - cluster_bits` leaves less room). A cluster is then a cell and a size class,

@@ -24,7 +24,7 @@ using namespace nb::literals;
 namespace {
 
 constexpr const char* kOptionNames =
-    "morton_bits, cluster_bits, size_bits, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
+    "morton_bits, cluster_bits, extra_cluster_bits, size_bits, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
     "threads";
 
 bool is_number(nb::handle v) { return !nb::isinstance<nb::bool_>(v) && (nb::isinstance<nb::int_>(v) || nb::isinstance<nb::float_>(v)); }
@@ -50,6 +50,7 @@ Options parse_options(const char* function, const std::string& preset, const nb:
     const std::string key = nb::cast<std::string>(k);
     if (key == "morton_bits") o.morton_bits = int_option(key, v);
     else if (key == "cluster_bits") o.cluster_bits = int_option(key, v);
+    else if (key == "extra_cluster_bits") o.extra_cluster_bits = int_option(key, v);
     else if (key == "size_bits") o.size_bits = int_option(key, v);
     else if (key == "sah_bins") o.sah_bins = int_option(key, v);
     else if (key == "bottom_merge_size") o.bottom_merge_size = int_option(key, v);
@@ -154,7 +155,8 @@ Args:
     preset: 'fast', 'balanced' (the defaults) or 'quality'; the options below override it.
     builder: 'hlbvh', or 'sweep' (a serial full-sweep SAH builder, the quality yardstick; host
         only).
-    **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20), size_bits
+    **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20),
+        extra_cluster_bits (0..4, default 2; more while clusters average over 24 primitives), size_bits
         (0..3, default 0; size-class bits after the cluster bits), sah_bins
         (2..64, 16), bottom_merge_size (0 = off or 2..32, 0; bottom ranges that small are built by
         merging nearest neighbours), max_leaf_size (1..1024, 8), traversal_cost (1.0),
@@ -284,6 +286,7 @@ void register_build(nb::module_& m) {
         nb::dict d;
         d["morton_bits"] = o.morton_bits;
         d["cluster_bits"] = o.cluster_bits;
+        d["extra_cluster_bits"] = o.extra_cluster_bits;
         d["size_bits"] = o.size_bits;
         d["sah_bins"] = o.sah_bins;
         d["bottom_merge_size"] = o.bottom_merge_size;

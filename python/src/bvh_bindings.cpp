@@ -188,6 +188,7 @@ nb::dict stats_dict(const BuildStats& s, const Bvh* tree, Kind kind, std::size_t
   if (kind == Kind::boxes) d["boxes"] = input_primitives;
   d["excluded"] = s.excluded;
   d["clusters"] = s.clusters;
+  d["cluster_bits"] = s.cluster_bits;
   d["morton_collision_rate"] = s.morton_collision_rate;
   d["peak_bytes"] = s.peak_bytes;
   d["nodes"] = nodes;

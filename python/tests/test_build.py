@@ -112,6 +112,8 @@ def test_options_and_presets(mesh):
     assert hlbvh.preset_options("quality")["bottom_merge_size"] == 32
     assert hlbvh.preset_options("balanced")["bottom_merge_size"] == 0
     assert hlbvh.preset_options("balanced")["size_bits"] == 0
+    assert hlbvh.preset_options("balanced")["extra_cluster_bits"] == 2
+    assert hlbvh.preset_options("fast")["extra_cluster_bits"] == 0
     assert hlbvh.preset_options("fast")["size_bits"] == 2
     for leaf in [1, 2, 16]:
         bvh = hlbvh.build(v, f, max_leaf_size=leaf)
@@ -131,6 +133,9 @@ def test_options_and_presets(mesh):
     split = hlbvh.build(v, f, cluster_bits=6)
     assert nodes_bytes(merged) != nodes_bytes(split)
     assert merged.sah_cost() < split.sah_cost()
+    coarse = hlbvh.build(v, f, cluster_bits=3)  # the bunny in 8 cells: clusters far over 24
+    assert coarse.stats["cluster_bits"] == 5
+    assert hlbvh.build(v, f, cluster_bits=3, extra_cluster_bits=0).stats["cluster_bits"] == 3
     sized = hlbvh.build(v, f, size_bits=1)
     sized.validate()
     assert nodes_bytes(sized) != nodes_bytes(hlbvh.build(v, f))
@@ -186,7 +191,8 @@ def test_bad_option_values(mesh):
     cases = [dict(morton_bits=31), dict(cluster_bits=-1), dict(sah_bins=1), dict(max_leaf_size=0),
              dict(max_leaf_size=2000), dict(traversal_cost=0), dict(intersection_cost=math.nan),
              dict(threads=-1), dict(max_leaf_size=2**40), dict(bottom_merge_size=1), dict(bottom_merge_size=33),
-             dict(size_bits=-1), dict(size_bits=4)]
+             dict(size_bits=-1), dict(size_bits=4),
+             dict(extra_cluster_bits=-1), dict(extra_cluster_bits=5)]
     for kw in cases:
         with pytest.raises(hlbvh.InvalidOption) as e:
             hlbvh.build(v, f, **kw)

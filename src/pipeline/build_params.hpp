@@ -22,7 +22,10 @@ inline constexpr std::size_t kMaxPrimitives = std::size_t{1} << 30;
 inline BuildParams build_params(const Options& o) {
   // The size classes follow the cluster's position bits, as far as the code has room.
   const int size_bits = std::min(o.size_bits, o.morton_bits - o.cluster_bits);
-  return BuildParams{o.morton_bits, o.cluster_bits + size_bits, size_bits, o.sah_bins,
+  return BuildParams{o.morton_bits, o.cluster_bits + size_bits, size_bits,
+                     // cluster_bits 0 asks for one cluster: no extra bits then
+                     o.cluster_bits == 0 ? 0 : std::min(o.extra_cluster_bits, o.morton_bits - o.cluster_bits - size_bits),
+                     o.sah_bins,
                      core::CostModel{o.traversal_cost, o.intersection_cost,
                                      static_cast<std::uint32_t>(o.max_leaf_size)},
                      static_cast<std::uint32_t>(o.bottom_merge_size)};
@@ -84,6 +87,7 @@ inline void fill_stats(BuildStats& st, const PipelineOutcome& r, std::size_t inp
   st.input_primitives = input;
   st.excluded = input - r.valid;
   st.clusters = r.clusters;
+  st.cluster_bits = r.cluster_bits;
   st.morton_collision_rate = r.valid > 1 ? static_cast<double>(r.equal_neighbours) / (r.valid - 1) : 0.0;
   st.stages_ms = r.stages_ms;
   st.build_ms = 0;

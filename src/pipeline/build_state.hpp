@@ -19,6 +19,7 @@ struct BuildParams {
   int morton_bits;
   int cluster_bits;  // of a cluster's key: Options::cluster_bits position bits, then size_bits
   int size_bits;     // the size class's bits (core::SizeField), 0 for plain Morton codes
+  int extra_cluster_bits;  // Options::extra_cluster_bits, as far as the code has room
   int sah_bins;
   core::CostModel cost;
   std::uint32_t bottom_merge_size;  // Options::bottom_merge_size
@@ -48,6 +49,7 @@ struct BuildState {
 
   // clusters: cluster c holds sorted slots [cluster_begin[c], cluster_begin[c + 1])
   std::uint32_t num_clusters = 0;
+  int cluster_bits = 0;  // of the clusters' key, extra bits included (find_clusters)
   Buf<std::uint32_t> cluster_begin;
 
   // nodes: bottom inner nodes are [0, n - 1), top inner nodes [top_base, top_base + C - 1)

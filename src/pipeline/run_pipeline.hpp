@@ -43,6 +43,7 @@ struct PipelineOutcome {
   std::uint32_t bad_index_primitive = core::kInvalid;  // an index out of range: nothing was built
   std::uint32_t valid = 0;
   std::uint32_t clusters = 0;
+  int cluster_bits = 0;
   std::uint32_t equal_neighbours = 0;
   std::vector<std::pair<std::string, double>> stages_ms;
 };
@@ -78,6 +79,7 @@ PipelineOutcome run_pipeline(B& be, const Src& src, const BuildParams& params, B
   finalize(be, s);
   timer.lap("finalize");
   r.clusters = s.num_clusters;
+  r.cluster_bits = s.cluster_bits;
   r.equal_neighbours = s.equal_neighbours;
   r.stages_ms = std::move(timer.stages());
   return r;
