@@ -234,7 +234,8 @@ void register_bvh(nb::module_& m) {
           "Build statistics and tree shape, a new dict on every access:\n"
           "builder ('hlbvh' or 'sweep'), backend ('cpu' or 'cuda'), build_ms, stages_ms (stage -> ms, in\n"
           "order), primitives (given, valid or not; also as 'triangles' or 'boxes'), excluded (dropped for\n"
-          "NaN/Inf coordinates or inverted boxes), clusters, morton_collision_rate, peak_bytes, nodes,\n"
+          "NaN/Inf coordinates or inverted boxes), clusters, cluster_bits (of the clusters' key),\n"
+          "morton_collision_rate, peak_bytes, nodes,\n"
           "prims (len(prim_order)), leaves, max_depth, leaf_size_histogram (leaf size -> count).\n"
           "A tree from load() has no build statistics (zeros and empty strings).")
       .def_prop_ro("max_leaf_size", [](const PyBvh& self) { return self.bvh.max_leaf_size; },

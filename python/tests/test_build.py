@@ -133,12 +133,16 @@ def test_options_and_presets(mesh):
     split = hlbvh.build(v, f, cluster_bits=6)
     assert nodes_bytes(merged) != nodes_bytes(split)
     assert merged.sah_cost() < split.sah_cost()
-    coarse = hlbvh.build(v, f, cluster_bits=3)  # the bunny in 8 cells: clusters far over 24
+    coarse = hlbvh.build(v, f, cluster_bits=3)  # 500 triangles in 8 cells: clusters far over 24
     assert coarse.stats["cluster_bits"] == 5
     assert hlbvh.build(v, f, cluster_bits=3, extra_cluster_bits=0).stats["cluster_bits"] == 3
-    sized = hlbvh.build(v, f, size_bits=1)
+    # Size classes split the cells' clusters where the triangles' sizes differ.
+    sized = hlbvh.build(v, f, cluster_bits=3, extra_cluster_bits=0, size_bits=2)
+    plain = hlbvh.build(v, f, cluster_bits=3, extra_cluster_bits=0)
     sized.validate()
-    assert nodes_bytes(sized) != nodes_bytes(hlbvh.build(v, f))
+    assert sized.stats["cluster_bits"] == 5
+    assert sized.stats["clusters"] > plain.stats["clusters"]
+    assert nodes_bytes(sized) != nodes_bytes(plain)
 
 
 def test_threads_do_not_change_the_tree(mesh):
