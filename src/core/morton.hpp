@@ -68,15 +68,11 @@ HLBVH_HD inline std::uint64_t spread_21(std::uint32_t v) {
 /// different clusters, which the SAH top level places apart, instead of one cluster whose
 /// spatial-median bottom mixes a large triangle with many small ones.
 struct SizeField {
-  int bits = 0;    // 0: plain codes
-  int shift = 0;   // the class's lowest bit in the code
-  int level0 = 0;  // boxes whose largest half extent is at least 2^-level0 of the frame's are class 0
-  // Derived: the biased float exponent of class 0's bound, the last class, the code bits kept in
-  // place (above the field) and the field's low mask (where the shifted position bits go).
-  int exponent0 = 0;
-  int last = 0;
-  std::uint64_t keep = 0;
-  std::uint64_t below = 0;
+  int bits = 0;       // 0: plain codes
+  int shift = 0;      // the class's lowest bit in the code
+  int exponent0 = 0;  // 127 - k: boxes whose largest half extent is at least 2^-k of the frame's are class 0
+  std::uint64_t keep = 0;   // the code bits kept in place, above the field
+  std::uint64_t below = 0;  // where the position bits shifted down by `bits` go
 };
 
 /// The size field of codes of `key_bits` bits whose top `cluster_bits` make a cluster key, of
@@ -88,10 +84,10 @@ inline SizeField make_size_field(int key_bits, int cluster_bits, int size_bits) 
   if (size_bits <= 0) return {};
   const int above = cluster_bits - size_bits;
   const int shift = key_bits - cluster_bits;
-  const int level0 = above / 3 - size_bits;
+  const int k = above / 3 - size_bits;  // class 0: at least 2^b cells' edge, 2^-k of the frame
   const std::uint64_t below = (std::uint64_t{1} << shift) - 1;
   const std::uint64_t field_and_below = (std::uint64_t{1} << (shift + size_bits)) - 1;
-  return {size_bits, shift, level0, 127 - level0, (1 << size_bits) - 1, ~field_and_below, below};
+  return {size_bits, shift, 127 - k, ~field_and_below, below};
 }
 
 /// The quantisation of the centroid bounds: a point p maps to (p - lo) / (hi - lo) per axis,
@@ -124,10 +120,11 @@ HLBVH_HD inline std::uint32_t size_class(float half_max, const MortonFrame& f) {
 #else
   __builtin_memcpy(&u, &ratio, 4);
 #endif
-  // ratio in [2^-k, 2^-k+1) has biased exponent 127 - k: class k - level0, clamped.
+  // ratio in [2^-j, 2^-j+1) has biased exponent 127 - j: class j - k, clamped.
+  const int last = (1 << f.size.bits) - 1;
   int level = f.size.exponent0 - static_cast<int>(u >> 23);
   level = level > 0 ? level : 0;
-  level = level < f.size.last ? level : f.size.last;
+  level = level < last ? level : last;
   return static_cast<std::uint32_t>(level);
 }
 

@@ -118,14 +118,7 @@ struct BottomMergeItems {
         const float y = (core::max_f(hi[1][i], hi[1][j]) - core::min_f(lo[1][i], lo[1][j])) * s.inv_scale;
         const float z = (core::max_f(hi[2][i], hi[2][j]) - core::min_f(lo[2][i], lo[2][j])) * s.inv_scale;
         const float d = (x * y + y * z) + z * x - (own[i] + own[j]);
-        if (d < best[i]) {
-          best[i] = d;
-          nearest[i] = j;
-        }
-        if (d < best[j]) {
-          best[j] = d;
-          nearest[j] = i;
-        }
+        offer_pair(best, nearest, i, j, d);
       }
     }
   }

@@ -48,6 +48,20 @@ struct TopView {
 /// one to merge with.
 inline constexpr std::uint32_t kTopMergeRadius = 8;
 
+/// A nearest-neighbour pass's pair (i, j) at distance d, offered to both items: each keeps it
+/// only when strictly nearer than its best so far, so meeting candidates in increasing position
+/// keeps the lowest on ties (the plain passes here and in bottom_merge.hpp).
+HLBVH_HD inline void offer_pair(float* best, std::uint32_t* nearest, std::uint32_t i, std::uint32_t j, float d) {
+  if (d < best[i]) {
+    best[i] = d;
+    nearest[i] = j;
+  }
+  if (d < best[j]) {
+    best[j] = d;
+    nearest[j] = i;
+  }
+}
+
 /// The items of a small task's clustering and its nearest-neighbour pass, in plain box form
 /// (any device). Each pair is evaluated once for both of its items; an item meets its candidates
 /// in increasing position, so the strict comparison keeps the lowest on ties.
@@ -78,14 +92,7 @@ struct SmallTopItems {
       for (std::uint32_t j = i + 1; j <= last; ++j) {
         // The sum of the own halves commutes: the same distance from either side.
         const float d = Sweep::area(Sweep::merge(box[i], box[j]), s) - (own[i] + own[j]);
-        if (d < best[i]) {
-          best[i] = d;
-          nearest[i] = j;
-        }
-        if (d < best[j]) {
-          best[j] = d;
-          nearest[j] = i;
-        }
+        offer_pair(best, nearest, i, j, d);
       }
     }
   }
