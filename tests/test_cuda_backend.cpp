@@ -80,6 +80,7 @@ struct OptionSet {
   int bottom_merge_size = 0;
   int size_bits = Options{}.size_bits;
   int extra_cluster_bits = Options{}.extra_cluster_bits;
+  bool fit_cells = Options{}.fit_cells;
 };
 
 const std::vector<OptionSet>& option_sets() {
@@ -95,6 +96,7 @@ const std::vector<OptionSet>& option_sets() {
       {"30bit/size3", 30, 9, 16, 4, 1.0f, 1.0f, 0, 3},
       {"63bit/cluster3/extra4", 63, 3, 16, 8, 1.0f, 1.0f, 0, 0, 4},
       {"fast/size2", 30, 15, 8, 8, 1.0f, 1.0f, 0, 2},
+      {"63bit/cubic", 63, 20, 16, 8, 1.0f, 1.0f, 0, 0, 2, false},
       {"one_cluster", 30, 0, 16, 4},
       {"every_code_a_cluster/64bins", 30, 30, 64, 2},
       {"63bit/every_code_a_cluster/2bins/leaf1024", 63, 63, 2, 1024},
@@ -114,6 +116,7 @@ Options options_of(const OptionSet& s) {
   o.bottom_merge_size = s.bottom_merge_size;
   o.size_bits = s.size_bits;
   o.extra_cluster_bits = s.extra_cluster_bits;
+  o.fit_cells = s.fit_cells;
   return o;
 }
 
@@ -128,6 +131,7 @@ void expect_same_tree(const TriangleMeshView& view, const Options& o, const std:
   EXPECT_EQ(gpu.stats.excluded, cpu.stats.excluded) << what;
   EXPECT_EQ(gpu.stats.clusters, cpu.stats.clusters) << what;
   EXPECT_EQ(gpu.stats.cluster_bits, cpu.stats.cluster_bits) << what;
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(gpu.stats.cell_stretch[a], cpu.stats.cell_stretch[a]) << what;
   EXPECT_EQ(gpu.stats.morton_collision_rate, cpu.stats.morton_collision_rate) << what;
   if (view.triangle_count() > 0) EXPECT_GT(gpu.stats.peak_bytes, 0u) << what;
 }
@@ -188,7 +192,8 @@ TEST_F(CudaTest, LargeScenesMatchCpu) {
   const test::Scene scenes[] = {test::uniform_scene(300000, 1), test::clustered_scene(200000, 2),
                                 test::teapot_stadium_scene(100000, 3), test::one_point_scene(5000, 4),
                                 test::sliver_scene(50000, 5), test::nan_scene(100000, 6),
-                                test::grid_scene(300, 300, 7), test::indexed_copy(test::huge_scene(50000, 8))};
+                                test::grid_scene(300, 300, 7), test::grid_scene(300, 300, 9, 8.0f),
+                                test::indexed_copy(test::huge_scene(50000, 8))};
   for (const test::Scene& scene : scenes) {
     for (int bits : {30, 63}) {
       Options o;
@@ -556,7 +561,7 @@ TEST(GpuPathOnHost, BoxesAndLargerScenesMatchTheCpuBackend) {
   std::uint32_t seed = 100;
   const test::Scene scenes[] = {test::uniform_scene(60000, 1), test::clustered_scene(40000, 2),
                                 test::teapot_stadium_scene(20000, 3), test::one_point_scene(3000, 4),
-                                test::grid_scene(150, 150, 5)};
+                                test::grid_scene(150, 150, 5), test::grid_scene(150, 150, 6, 8.0f)};
   for (const test::Scene& scene : scenes) {
     for (const OptionSet& s : {option_sets()[2], option_sets()[3], option_sets()[7]}) {
       const Options o = options_of(s);

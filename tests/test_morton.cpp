@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <vector>
 
+#include "core/cell_stretch.hpp"
 #include "core/morton.hpp"
 
 namespace hlbvh {
@@ -130,6 +132,63 @@ TEST(Morton, ExtendedCodeOfABoxIsItsCentroidCodeWithItsSizeClass) {
       ASSERT_EQ(core::morton_code_of_box<std::uint32_t>(b, f30), want30) << bits << " " << i;
     }
   }
+}
+
+TEST(CellStretch, ExtentLogsAreExponentsBelowTheLongestFlooredAtMinusEight) {
+  core::ExtentLogSum s = core::empty_extent_log_sum();
+  core::add_extent_logs(s, {{0, 0, 0}, {1.0f, 4.0f, 1.5f}});  // exponents 0, 2, 0: -2, 0, -2
+  EXPECT_EQ(s.count, 1u);
+  EXPECT_EQ(s.sum[0], -2);
+  EXPECT_EQ(s.sum[1], 0);
+  EXPECT_EQ(s.sum[2], -2);
+  core::add_extent_logs(s, {{0, 0, 0}, {2.0f, 0.0f, 1e-30f}});  // flat and nearly flat: -8
+  EXPECT_EQ(s.sum[0], -2);
+  EXPECT_EQ(s.sum[1], -8);
+  EXPECT_EQ(s.sum[2], -10);
+  core::add_extent_logs(s, {{1, 1, 1}, {1, 1, 1}});  // a point: every axis its own longest
+  EXPECT_EQ(s.count, 3u);
+  EXPECT_EQ(s.sum[1], -8);
+}
+
+TEST(CellStretch, OnlyAxesWellAboveTheMiddleOneAreStretched) {
+  auto stretch = [](std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t n) {
+    int k[3];
+    core::cell_stretch({{x, y, z}, n}, k);
+    return std::vector<int>{k[0], k[1], k[2]};
+  };
+  using V = std::vector<int>;
+  EXPECT_EQ(stretch(-20, 0, -20, 10), (V{0, 2, 0}));     // y's mean 2 above: 4x longer cells
+  EXPECT_EQ(stretch(-20, -12, -20, 10), (V{0, 1, 0}));   // 0.8 above: rounds up from 0.75
+  EXPECT_EQ(stretch(-200, -126, -200, 100), (V{0, 0, 0}));  // 0.74 above: cubic
+  EXPECT_EQ(stretch(-100, -25, -100, 100), (V{0, 1, 0}));   // exactly 0.75
+  EXPECT_EQ(stretch(-80, 0, -80, 10), (V{0, 3, 0}));     // capped at kMaxCellStretch
+  EXPECT_EQ(stretch(0, -80, 0, 10), (V{0, 0, 0}));       // a flat axis: the others never stretch
+  EXPECT_EQ(stretch(-30, -10, 0, 10), (V{0, 0, 1}));     // above the middle, not the shortest
+  EXPECT_EQ(stretch(5, 5, 5, 0), (V{0, 0, 0}));          // no sample
+}
+
+TEST(CellStretch, AStretchedAxisLosesItsTopBitsAndTheOthersKeepTheirCells) {
+  const core::Aabb bounds{{0, 0, 0}, {1, 1, 1}};
+  const int k[3] = {0, 2, 0};
+  const core::MortonFrame cubic = core::make_morton_frame(bounds);
+  const core::MortonFrame fitted = core::make_morton_frame(bounds, {}, k);
+  EXPECT_EQ(fitted.inv_half.x, cubic.inv_half.x);
+  EXPECT_EQ(fitted.inv_half.y, cubic.inv_half.y / 4.0f);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const std::uint64_t y_bits = spread_by_loop((1u << 21) - 1) << 1;
+  const std::uint64_t y_top = spread_by_loop(3u << 19) << 1;  // y's two highest bits
+  for (int i = 0; i < 10000; ++i) {
+    const core::Vec3 p{unit(rng), unit(rng), unit(rng)};
+    const std::uint64_t c = core::morton63(p, cubic), f = core::morton63(p, fitted);
+    ASSERT_EQ(f & ~y_bits, c & ~y_bits);  // x and z cells unchanged
+    ASSERT_EQ(f & y_top, 0u);
+    ASSERT_EQ(core::morton63({0.0f, p.y, 0.0f}, fitted) >> 1, spread_by_loop(core::quantize(p.y, 0.0f, 2.0f, 21) >> 2));
+  }
+  // Size classes keep the cubic scale.
+  const core::MortonFrame sized_cubic = core::make_morton_frame(bounds, core::make_size_field(63, 20, 2));
+  const core::MortonFrame sized_fitted = core::make_morton_frame(bounds, core::make_size_field(63, 20, 2), k);
+  for (float h : {0.3f, 0.02f, 0.004f, 1e-5f}) EXPECT_EQ(core::size_class(h, sized_fitted), core::size_class(h, sized_cubic));
 }
 
 }  // namespace

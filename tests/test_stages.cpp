@@ -11,6 +11,7 @@
 
 #include "backend/cpu/cpu_backend.hpp"
 #include "hlbvh/build.hpp"
+#include "hlbvh/mesh_io.hpp"
 #include "hlbvh/validate.hpp"
 #include "pipeline/build_params.hpp"
 #include "pipeline/clusters.hpp"
@@ -163,6 +164,44 @@ TEST(Stages, ExtraClusterBitsWhileClustersAreLarge) {
   }
   EXPECT_EQ(build_with(12, 2).stats.cluster_bits, 12);  // clusters of ~5: the base key
   EXPECT_EQ(build_with(0, 4).stats.clusters, 1u);        // cluster_bits 0 keeps one cluster
+}
+
+TEST(Stages, CellsStretchAlongAxesWherePrimitivesAreLong) {
+  // A height field whose heights are uniform over eight times its vertex spacing: its triangles are typically
+  // longer in y, so y's cells are stretched, which lowers the SAH; cubic cells are kept where
+  // no axis stands out (the same noise at a tenth of the spacing, and the shipped bunny), and
+  // there the tree is the one of fit_cells off, byte for byte.
+  auto build_with = [](const test::Scene& scene, bool fit) {
+    Options o;
+    o.fit_cells = fit;
+    const Bvh bvh = build(scene.view(), o);
+    EXPECT_TRUE(validate(bvh, scene.view()).ok) << scene.name;
+    return bvh;
+  };
+  auto same = [](const Bvh& a, const Bvh& b) {
+    return a.prim_order == b.prim_order &&
+           std::equal(a.nodes.begin(), a.nodes.end(), b.nodes.begin(), b.nodes.end(),
+                      [](const Node& x, const Node& y) { return std::memcmp(&x, &y, sizeof x) == 0; });
+  };
+  const test::Scene noisy = test::grid_scene(160, 160, 3, 8.0f);
+  const Bvh fitted = build_with(noisy, true), cubic = build_with(noisy, false);
+  EXPECT_EQ(fitted.stats.cell_stretch[0], 0);
+  EXPECT_GE(fitted.stats.cell_stretch[1], 1);
+  EXPECT_EQ(fitted.stats.cell_stretch[2], 0);
+  EXPECT_EQ(cubic.stats.cell_stretch[1], 0);
+  EXPECT_LT(sah_cost(fitted), 0.97 * sah_cost(cubic));
+
+  const test::Scene calm = test::grid_scene(160, 160, 3, 0.1f);
+  const Bvh calm_fitted = build_with(calm, true);
+  EXPECT_EQ(calm_fitted.stats.cell_stretch[1], 0);
+  EXPECT_TRUE(same(calm_fitted, build_with(calm, false)));
+
+  const Mesh bunny = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  Options o;
+  const Bvh bunny_fitted = build(bunny.view(), o);
+  o.fit_cells = false;
+  EXPECT_TRUE(same(bunny_fitted, build(bunny.view(), o)));
+  EXPECT_EQ(bunny_fitted.stats.cell_stretch[0] + bunny_fitted.stats.cell_stretch[1] + bunny_fitted.stats.cell_stretch[2], 0);
 }
 
 /// Serial spatial-median emission of one range; returns the reference to the node.

@@ -19,6 +19,7 @@ struct BuildStats {
   std::size_t excluded = 0;          ///< primitives dropped for NaN/Inf or inverted boxes
   std::size_t clusters = 0;          ///< clusters of the top level (0 for the sweep builder)
   int cluster_bits = 0;              ///< Morton bits of a cluster's key: cells, extra bits, size class
+  int cell_stretch[3] = {0, 0, 0};   ///< log2 of each axis's Morton cell edge over the shortest's (Options::fit_cells)
   double morton_collision_rate = 0;  ///< fraction of sorted neighbours with equal Morton codes
   std::vector<std::pair<std::string, double>> stages_ms;  ///< stage name and time, in order
   double build_ms = 0;               ///< sum of the stages

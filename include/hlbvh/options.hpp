@@ -45,6 +45,15 @@ struct Options {
   /// balanced default, which is tuned for build speed) gives plain Morton codes; the fast
   /// preset uses 2, the quality preset 1.
   int size_bits = 0;
+  /// Morton cells stretched along an axis where the primitives are typically long: an axis
+  /// whose mean log2 extent (each primitive's relative to its own longest) exceeds the middle
+  /// axis's by d gets cells 2^floor(d + 1/4) times longer, up to 8 (core/cell_stretch.hpp),
+  /// from a sample of the primitives. The spatial median and the clusters then cut across
+  /// such primitives later instead of separating boxes that overlap anyway: SAH 1.28x -> 1.13x
+  /// the full sweep on a height field whose noise is three times its vertex spacing. Scenes
+  /// without such an axis (every shared mesh) keep cubic cells and the same tree.
+  /// `BuildStats::cell_stretch` reports the stretch chosen.
+  bool fit_cells = true;
   /// Bins per axis of the binned-SAH top level over the clusters, 2 to 64.
   int sah_bins = 16;
   /// Bottom-level ranges of 2 to this many primitives (at most 32) are built bottom-up by

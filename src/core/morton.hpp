@@ -94,18 +94,24 @@ inline SizeField make_size_field(int key_bits, int cluster_bits, int size_bits) 
 /// computed on halves so that no intermediate overflows.
 struct MortonFrame {
   Vec3 half_lo;   // lo / 2
-  Vec3 inv_half;  // 1 / ((hi - lo) / 2), 0 on a flat axis
+  Vec3 inv_half;  // 1 / ((hi - lo) / 2) of the longest axis (halved k times on a stretched one), 0 if flat
   SizeField size;
 };
 
 /// Cubic cells: one scale for all axes (the largest extent). Stretching each axis to the unit
 /// interval instead would make the cells of a flat scene (terrain) thin slabs, and the spatial
-/// median would then split the flat axis first, which costs dearly in SAH.
-HLBVH_HD inline MortonFrame make_morton_frame(const Aabb& centroid_bounds, SizeField size = {}) {
+/// median would then split the flat axis first, which costs dearly in SAH. `stretch`, when given,
+/// makes an axis's cells 2^k times longer (core/cell_stretch.hpp): its scale halved k times,
+/// exactly.
+HLBVH_HD inline MortonFrame make_morton_frame(const Aabb& centroid_bounds, SizeField size = {},
+                                              const int* stretch = nullptr) {
   const Vec3 h = half_extent(centroid_bounds.lo, centroid_bounds.hi);
   const float inv = inverse_or_zero(max_f(h.x, max_f(h.y, h.z)));
+  float scale[3] = {inv, inv, inv};
+  if (stretch)
+    for (int a = 0; a < 3; ++a) scale[a] = inv / static_cast<float>(1u << stretch[a]);
   return {{centroid_bounds.lo.x * 0.5f, centroid_bounds.lo.y * 0.5f, centroid_bounds.lo.z * 0.5f},
-          {inv, inv, inv},
+          {scale[0], scale[1], scale[2]},
           size};
 }
 
@@ -113,7 +119,8 @@ HLBVH_HD inline MortonFrame make_morton_frame(const Aabb& centroid_bounds, SizeF
 /// its ratio to the frame's half extent, so exact on every backend; 0 for the largest boxes,
 /// 2^bits - 1 for the smallest (a point included).
 HLBVH_HD inline std::uint32_t size_class(float half_max, const MortonFrame& f) {
-  const float ratio = half_max * f.inv_half.x;
+  // The cubic scale: an axis is only ever stretched (smaller scale), and one never is.
+  const float ratio = half_max * max_f(f.inv_half.x, max_f(f.inv_half.y, f.inv_half.z));
   std::uint32_t u;
 #if HLBVH_DEVICE_CODE
   u = __float_as_uint(ratio);

@@ -25,6 +25,7 @@ inline BuildParams build_params(const Options& o) {
   return BuildParams{o.morton_bits, o.cluster_bits + size_bits, size_bits,
                      // cluster_bits 0 asks for one cluster: no extra bits then
                      o.cluster_bits == 0 ? 0 : std::min(o.extra_cluster_bits, o.morton_bits - o.cluster_bits - size_bits),
+                     o.fit_cells,
                      o.sah_bins,
                      core::CostModel{o.traversal_cost, o.intersection_cost,
                                      static_cast<std::uint32_t>(o.max_leaf_size)},
@@ -88,6 +89,7 @@ inline void fill_stats(BuildStats& st, const PipelineOutcome& r, std::size_t inp
   st.excluded = input - r.valid;
   st.clusters = r.clusters;
   st.cluster_bits = r.cluster_bits;
+  for (int a = 0; a < 3; ++a) st.cell_stretch[a] = r.cell_stretch[a];
   st.morton_collision_rate = r.valid > 1 ? static_cast<double>(r.equal_neighbours) / (r.valid - 1) : 0.0;
   st.stages_ms = r.stages_ms;
   st.build_ms = 0;

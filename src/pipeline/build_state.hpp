@@ -20,6 +20,7 @@ struct BuildParams {
   int cluster_bits;  // of a cluster's key: Options::cluster_bits position bits, then size_bits
   int size_bits;     // the size class's bits (core::SizeField), 0 for plain Morton codes
   int extra_cluster_bits;  // Options::extra_cluster_bits, as far as the code has room
+  bool fit_cells;          // Options::fit_cells
   int sah_bins;
   core::CostModel cost;
   std::uint32_t bottom_merge_size;  // Options::bottom_merge_size
@@ -45,6 +46,7 @@ struct BuildState {
   Buf<Key> codes;
   Buf<std::uint32_t> sorted;
   Buf<core::Aabb> sorted_boxes;
+  int cell_stretch[3] = {0, 0, 0};  // of the Morton frame (core/cell_stretch.hpp)
   std::uint32_t equal_neighbours = 0;
 
   // clusters: cluster c holds sorted slots [cluster_begin[c], cluster_begin[c + 1])

@@ -44,6 +44,7 @@ struct PipelineOutcome {
   std::uint32_t valid = 0;
   std::uint32_t clusters = 0;
   int cluster_bits = 0;
+  int cell_stretch[3] = {0, 0, 0};
   std::uint32_t equal_neighbours = 0;
   std::vector<std::pair<std::string, double>> stages_ms;
 };
@@ -80,6 +81,7 @@ PipelineOutcome run_pipeline(B& be, const Src& src, const BuildParams& params, B
   timer.lap("finalize");
   r.clusters = s.num_clusters;
   r.cluster_bits = s.cluster_bits;
+  for (int a = 0; a < 3; ++a) r.cell_stretch[a] = s.cell_stretch[a];
   r.equal_neighbours = s.equal_neighbours;
   r.stages_ms = std::move(timer.stages());
   return r;

@@ -205,14 +205,16 @@ inline Scene degenerate_scene(std::size_t n, std::uint32_t seed) {
   return detail::named(std::move(s), "degenerate", n, seed);
 }
 
-/// An indexed height field of nx * ny cells (two triangles each) with shared vertices.
-inline Scene grid_scene(std::size_t nx, std::size_t ny, std::uint32_t seed) {
+/// An indexed height field of nx * ny cells (two triangles each) with shared vertices, over a
+/// grid of unit spacing, heights uniform in [0, height): with heights of several units (noise
+/// above the spacing) the triangles are typically longer in y than in x and z.
+inline Scene grid_scene(std::size_t nx, std::size_t ny, std::uint32_t seed, float height = 0.3f) {
   detail::Rng rng(seed);
   Scene s;
   s.indexed = true;
   for (std::size_t j = 0; j <= ny; ++j) {
     for (std::size_t i = 0; i <= nx; ++i) {
-      s.vertices.insert(s.vertices.end(), {float(i), rng.uniform(0.0f, 0.3f), float(j)});
+      s.vertices.insert(s.vertices.end(), {float(i), rng.uniform(0.0f, height), float(j)});
     }
   }
   const auto at = [&](std::size_t i, std::size_t j) { return static_cast<std::uint32_t>(j * (nx + 1) + i); };
