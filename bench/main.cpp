@@ -38,6 +38,7 @@ struct Args {
   std::string json;
   std::string preset = "balanced";
   std::optional<int> cluster_bits, extra_cluster_bits, size_bits, morton_bits, sah_bins, max_leaf_size, bottom_merge_size;
+  bool cubic_cells = false;
   int embree_min_leaf_size = 1;
   std::string embree_config;
   bool no_sweep = false;
@@ -72,6 +73,7 @@ Options options_from(const Args& a, int threads) {
   if (a.sah_bins) o.sah_bins = *a.sah_bins;
   if (a.bottom_merge_size) o.bottom_merge_size = *a.bottom_merge_size;
   if (a.max_leaf_size) o.max_leaf_size = *a.max_leaf_size;
+  if (a.cubic_cells) o.fit_cells = false;
   o.threads = threads;
   o.backend = Backend::cpu;
   check_options(o);
@@ -79,9 +81,9 @@ Options options_from(const Args& a, int threads) {
 }
 
 std::string describe(const Options& o, const std::string& preset) {
-  return fmt::format("preset {}, morton_bits={} cluster_bits={} extra_cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={} threads={}",
-                     preset, o.morton_bits, o.cluster_bits, o.extra_cluster_bits, o.size_bits, o.sah_bins, o.bottom_merge_size, o.max_leaf_size,
-                     o.threads);
+  return fmt::format("preset {}, morton_bits={} cluster_bits={} extra_cluster_bits={} size_bits={} fit_cells={} sah_bins={} bottom_merge_size={} max_leaf_size={} threads={}",
+                     preset, o.morton_bits, o.cluster_bits, o.extra_cluster_bits, o.size_bits, o.fit_cells ? "on" : "off", o.sah_bins,
+                     o.bottom_merge_size, o.max_leaf_size, o.threads);
 }
 
 // One warm-up run of every builder, then `repeat` rounds in which every builder runs once, each
@@ -231,6 +233,7 @@ int main(int argc, char** argv) {
                                "bottom ranges of 2 to this many primitives built by merging (0 off, at most 32)");
   app.add_option_function<int>("--max-leaf-size", set(args.max_leaf_size),
                                "largest leaf (also Embree's maxLeafSize, which must be <= 32)");
+  app.add_flag("--cubic-cells", args.cubic_cells, "cubic Morton cells (Options::fit_cells off)");
   app.add_option("--embree-min-leaf-size", args.embree_min_leaf_size, "rtcBuildBVH minLeafSize")
       ->check(CLI::Range(1, 32))
       ->capture_default_str();

@@ -103,6 +103,7 @@ Options options_from(const BuildArgs& args) {
   if (args.morton_bits) o.morton_bits = *args.morton_bits;
   if (args.sah_bins) o.sah_bins = *args.sah_bins;
   if (args.bottom_merge_size) o.bottom_merge_size = *args.bottom_merge_size;
+  if (args.cubic_cells) o.fit_cells = false;
   o.backend = parse_backend(args.backend);
   return o;
 }
@@ -141,6 +142,8 @@ CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
   cmd->add_option_function<int>("--sah-bins", set(args.sah_bins), "SAH bins per axis, 2 to 64");
   cmd->add_option_function<int>("--bottom-merge-size", set(args.bottom_merge_size),
                                 "bottom ranges of 2 to this many primitives built by merging (0 off, at most 32)");
+  cmd->add_flag("--cubic-cells", args.cubic_cells,
+                "cubic Morton cells on every axis (no stretch along an axis where the primitives are long)");
   cmd->add_option("--tile", tile_copies, "replicate the mesh N times on a grid before building")
       ->check(CLI::Range(1, 1000000))
       ->group("");  // hidden: a benchmark aid

@@ -20,6 +20,7 @@ struct BuildArgs {
   int repeat = 1;
   // Overrides of the preset, set only when given on the command line.
   std::optional<int> threads, max_leaf_size, cluster_bits, extra_cluster_bits, size_bits, morton_bits, sah_bins, bottom_merge_size;
+  bool cubic_cells = false;  // Options::fit_cells off
 };
 
 struct ValidateArgs {

@@ -51,9 +51,9 @@ void print_table(const BuildReport& r) {
   row("excluded", grouped(s.excluded));
   row("builder", fmt::format("{} ({}, {} threads, preset {})", s.builder, s.backend, r.threads,
                              r.preset));
-  row("options", fmt::format("morton_bits={} cluster_bits={} extra_cluster_bits={} size_bits={} sah_bins={} bottom_merge_size={} max_leaf_size={}",
-                             r.options.morton_bits, r.options.cluster_bits, r.options.extra_cluster_bits, r.options.size_bits, r.options.sah_bins,
-                             r.options.bottom_merge_size, r.options.max_leaf_size));
+  row("options", fmt::format("morton_bits={} cluster_bits={} extra_cluster_bits={} size_bits={} fit_cells={} sah_bins={} bottom_merge_size={} max_leaf_size={}",
+                             r.options.morton_bits, r.options.cluster_bits, r.options.extra_cluster_bits, r.options.size_bits,
+                             r.options.fit_cells ? "on" : "off", r.options.sah_bins, r.options.bottom_merge_size, r.options.max_leaf_size));
   row("runs", fmt::format("{} timed after 1 warm-up; median shown", r.repeat));
   row("load ms (not timed)", fmt::format("{:.2f}", r.load_ms));
   for (const auto& [stage, ms] : s.stages_ms) row("  " + stage + " ms", fmt::format("{:.3f}", ms));
@@ -69,6 +69,7 @@ void print_table(const BuildReport& r) {
   }
   row("leaf sizes (size:n)", hist.empty() ? "-" : hist);
   row("clusters", fmt::format("{} ({} bits)", grouped(s.clusters), s.cluster_bits));
+  row("cell stretch (log2)", fmt::format("{} {} {} (x y z)", s.cell_stretch[0], s.cell_stretch[1], s.cell_stretch[2]));
   row("Morton collisions", fmt::format("{:.3f}%", 100.0 * s.morton_collision_rate));
   row("peak bytes", fmt::format("{} ({:.1f} B/triangle)", grouped(s.peak_bytes),
                                 bytes_per_triangle(r)));
@@ -88,6 +89,7 @@ void print_json(const BuildReport& r) {
                   {"cluster_bits", r.options.cluster_bits},
                   {"extra_cluster_bits", r.options.extra_cluster_bits},
                   {"size_bits", r.options.size_bits},
+                  {"fit_cells", r.options.fit_cells},
                   {"sah_bins", r.options.sah_bins},
                   {"bottom_merge_size", r.options.bottom_merge_size},
                   {"max_leaf_size", r.options.max_leaf_size},
@@ -109,6 +111,7 @@ void print_json(const BuildReport& r) {
   j["leaf_size_histogram"] = hist;
   j["clusters"] = s.clusters;
   j["cluster_bits"] = s.cluster_bits;
+  j["cell_stretch"] = {s.cell_stretch[0], s.cell_stretch[1], s.cell_stretch[2]};
   j["morton_collision_rate"] = s.morton_collision_rate;
   j["peak_bytes"] = s.peak_bytes;
   j["peak_bytes_per_triangle"] = bytes_per_triangle(r);

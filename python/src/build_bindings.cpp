@@ -24,10 +24,16 @@ using namespace nb::literals;
 namespace {
 
 constexpr const char* kOptionNames =
-    "morton_bits, cluster_bits, extra_cluster_bits, size_bits, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
+    "morton_bits, cluster_bits, extra_cluster_bits, size_bits, fit_cells, sah_bins, bottom_merge_size, max_leaf_size, traversal_cost, intersection_cost, "
     "threads";
 
 bool is_number(nb::handle v) { return !nb::isinstance<nb::bool_>(v) && (nb::isinstance<nb::int_>(v) || nb::isinstance<nb::float_>(v)); }
+
+bool bool_option(const std::string& key, nb::handle v) {
+  if (!nb::isinstance<nb::bool_>(v))
+    throw nb::type_error(("option " + key + " must be a bool, got " + nb::cast<std::string>(v.type().attr("__qualname__"))).c_str());
+  return nb::cast<bool>(v);
+}
 
 int int_option(const std::string& key, nb::handle v) {
   if (nb::isinstance<nb::bool_>(v) || !nb::isinstance<nb::int_>(v))
@@ -52,6 +58,7 @@ Options parse_options(const char* function, const std::string& preset, const nb:
     else if (key == "cluster_bits") o.cluster_bits = int_option(key, v);
     else if (key == "extra_cluster_bits") o.extra_cluster_bits = int_option(key, v);
     else if (key == "size_bits") o.size_bits = int_option(key, v);
+    else if (key == "fit_cells") o.fit_cells = bool_option(key, v);
     else if (key == "sah_bins") o.sah_bins = int_option(key, v);
     else if (key == "bottom_merge_size") o.bottom_merge_size = int_option(key, v);
     else if (key == "max_leaf_size") o.max_leaf_size = int_option(key, v);
@@ -157,7 +164,8 @@ Args:
         only).
     **options: morton_bits (63 or 30, default 63), cluster_bits (0..morton_bits, default 20),
         extra_cluster_bits (0..4, default 2; more while clusters average over 24 primitives), size_bits
-        (0..3, default 0; size-class bits after the cluster bits), sah_bins
+        (0..3, default 0; size-class bits after the cluster bits), fit_cells (True; Morton cells
+        stretched along an axis where the primitives are long, stats['cell_stretch']), sah_bins
         (2..64, 16), bottom_merge_size (0 = off or 2..32, 0; bottom ranges that small are built by
         merging nearest neighbours), max_leaf_size (1..1024, 8), traversal_cost (1.0),
         intersection_cost (1.0), threads (0 = all cores). An unknown name is a TypeError.
@@ -288,6 +296,7 @@ void register_build(nb::module_& m) {
         d["cluster_bits"] = o.cluster_bits;
         d["extra_cluster_bits"] = o.extra_cluster_bits;
         d["size_bits"] = o.size_bits;
+        d["fit_cells"] = o.fit_cells;
         d["sah_bins"] = o.sah_bins;
         d["bottom_merge_size"] = o.bottom_merge_size;
         d["max_leaf_size"] = o.max_leaf_size;

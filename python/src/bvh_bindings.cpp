@@ -189,6 +189,7 @@ nb::dict stats_dict(const BuildStats& s, const Bvh* tree, Kind kind, std::size_t
   d["excluded"] = s.excluded;
   d["clusters"] = s.clusters;
   d["cluster_bits"] = s.cluster_bits;
+  d["cell_stretch"] = nb::make_tuple(s.cell_stretch[0], s.cell_stretch[1], s.cell_stretch[2]);
   d["morton_collision_rate"] = s.morton_collision_rate;
   d["peak_bytes"] = s.peak_bytes;
   d["nodes"] = nodes;
@@ -235,6 +236,7 @@ void register_bvh(nb::module_& m) {
           "builder ('hlbvh' or 'sweep'), backend ('cpu' or 'cuda'), build_ms, stages_ms (stage -> ms, in\n"
           "order), primitives (given, valid or not; also as 'triangles' or 'boxes'), excluded (dropped for\n"
           "NaN/Inf coordinates or inverted boxes), clusters, cluster_bits (of the clusters' key),\n"
+          "cell_stretch (log2 of each axis's Morton cell edge over the shortest's, a tuple),\n"
           "morton_collision_rate, peak_bytes, nodes,\n"
           "prims (len(prim_order)), leaves, max_depth, leaf_size_histogram (leaf size -> count).\n"
           "A tree from load() has no build statistics (zeros and empty strings).")

@@ -143,6 +143,23 @@ def test_options_and_presets(mesh):
     assert sized.stats["cluster_bits"] == 5
     assert sized.stats["clusters"] > plain.stats["clusters"]
     assert nodes_bytes(sized) != nodes_bytes(plain)
+    # Cells stretch along y where triangles are much longer in y (a height field whose noise is
+    # many times its spacing); cubic cells otherwise.
+    n = 61
+    gx, gz = np.meshgrid(np.arange(n, dtype=np.float32), np.arange(n, dtype=np.float32))
+    heights = np.random.default_rng(4).uniform(0, 12, (n, n)).astype(np.float32)
+    grid_v = np.stack([gx.ravel(), heights.ravel(), gz.ravel()], 1)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    grid_f = np.concatenate([np.stack([a, b, c], 1), np.stack([b, d, c], 1)]).astype(np.int32)
+    fitted = hlbvh.build(grid_v, grid_f)
+    cubic = hlbvh.build(grid_v, grid_f, fit_cells=False)
+    fitted.validate()
+    assert fitted.stats["cell_stretch"][0] == 0 and fitted.stats["cell_stretch"][2] == 0
+    assert fitted.stats["cell_stretch"][1] >= 1
+    assert cubic.stats["cell_stretch"] == (0, 0, 0)
+    assert fitted.sah_cost() < cubic.sah_cost()
+    assert hlbvh.preset_options()["fit_cells"] is True
 
 
 def test_threads_do_not_change_the_tree(mesh):
@@ -188,6 +205,8 @@ def test_unknown_option_is_a_type_error(mesh):
         hlbvh.build(v, f, max_leaf_size="4")
     with pytest.raises(TypeError, match="max_leaf_size must be an int"):
         hlbvh.build(v, f, max_leaf_size=4.0)
+    with pytest.raises(TypeError, match="fit_cells"):
+        hlbvh.build(v, f, fit_cells=1)
 
 
 def test_bad_option_values(mesh):
