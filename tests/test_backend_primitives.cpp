@@ -60,7 +60,7 @@ TEST(BackendSort, SixtyThreeBitKeysMatchStableSort) {
 }
 
 // Wide keys sort in two phases (high 32 bits in use, then runs of equal high bits by the low
-// bits); runs of every length class: single, insertion-sorted, in-cache radix, parallel.
+// bits); runs of every length class: single, pairs, insertion-sorted, in-cache radix, parallel.
 TEST(BackendSort, WideKeysWithLongRunsOfEqualHighBitsMatchStableSort) {
   for (std::uint64_t cells : {1ull, 7ull, 60ull, 3000ull, 20000ull, 150000ull}) {
     std::mt19937_64 rng(cells);

@@ -54,6 +54,18 @@ struct RunSort {
     order[b + k] = i;
   }
 
+  /// Sorts a run of two: the most common length after phase 1 (a cell of the high bits with two
+  /// primitives), where setting up local()'s items costs several times the comparison.
+  void pair(std::uint32_t b) const {
+    const std::uint32_t i0 = index(b), i1 = index(b + 1);
+    const std::uint64_t c0 = codes[i0], c1 = codes[i1];
+    const bool swap = (c1 & low_mask) < (c0 & low_mask);  // ties keep phase 1's order: stable
+    out[b] = swap ? c1 : c0;
+    order[b] = swap ? i1 : i0;
+    out[b + 1] = swap ? c0 : c1;
+    order[b + 1] = swap ? i0 : i1;
+  }
+
   /// Sorts run [b, e) in cache; `items` and `spare` hold e - b entries each.
   void local(std::uint32_t b, std::uint32_t e, std::uint64_t* items, std::uint64_t* spare) const {
     const std::uint32_t m = e - b;
@@ -143,6 +155,8 @@ void sort_runs(const detail::RunSort& run_sort, std::uint32_t b, std::uint32_t b
     const std::uint32_t m = e - b;
     if (m == 1 || low_bits == 0) {
       for (std::uint32_t k = 0; k < m; ++k) rs.emit(b, k, k);
+    } else if (m == 2) {
+      rs.pair(b);
     } else if (m <= detail::kStackRun) {
       std::uint64_t items[detail::kStackRun], spare[detail::kStackRun];
       rs.local(b, e, items, spare);
