@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Writes four synthetic PLY meshes for quality checks away from the shared meshes:
+"""Writes five synthetic PLY meshes for quality checks away from the shared meshes:
 terrain (an evenly tessellated height field), sphere (a noisy UV sphere with slivers at the
-poles), soup (triangles of log-uniform sizes over four decades) and city (boxes of many sizes
-among small debris). Usage: python3 bench/synthetic_meshes.py OUT_DIR  (needs numpy)."""
+poles), soup (triangles of log-uniform sizes over four decades), city (boxes of many sizes
+among small debris) and noisy_terrain (1.28M triangles of a height field whose noise is three
+times its vertex spacing: triangles much longer in height than across, docs/PERFORMANCE.md
+change 60). Usage: python3 bench/synthetic_meshes.py OUT_DIR  (needs numpy)."""
 import pathlib
 import sys
 
@@ -71,6 +73,12 @@ def main(out):
     debris = centres[:, None, :] + rng.normal(size=(k, 3, 3)) * 0.5
     verts = np.concatenate([np.array(tris).reshape(-1, 3), debris.reshape(-1, 3)])
     write_ply(out / "city.ply", verts, np.arange(len(verts)).reshape(-1, 3))
+
+    noise = np.random.default_rng(1)
+    n = 801
+    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    h = 0.05 * np.sin(6 * x) * np.cos(5 * y) + noise.normal(0, 3.0 / (n - 1), (n, n))
+    write_ply(out / "noisy_terrain.ply", np.stack([x.ravel(), h.ravel(), y.ravel()], 1), grid_faces(n, n))
 
 
 if __name__ == "__main__":
