@@ -167,10 +167,10 @@ TEST(Stages, ExtraClusterBitsWhileClustersAreLarge) {
 }
 
 TEST(Stages, CellsStretchAlongAxesWherePrimitivesAreLong) {
-  // A height field whose heights are uniform over eight times its vertex spacing: its triangles are typically
-  // longer in y, so y's cells are stretched, which lowers the SAH; cubic cells are kept where
-  // no axis stands out (the same noise at a tenth of the spacing, and the shipped bunny), and
-  // there the tree is the one of fit_cells off, byte for byte.
+  // A height field whose heights spread over eight times its vertex spacing: its triangles are
+  // typically longer in y, so y's cells are stretched, which lowers the SAH. Where no axis
+  // stands out (heights within a tenth of the spacing, the shipped bunny) the cells stay cubic
+  // and the tree is the one of fit_cells off, byte for byte.
   auto build_with = [](const test::Scene& scene, bool fit) {
     Options o;
     o.fit_cells = fit;
