@@ -34,15 +34,21 @@ HLBVH_HD inline void insertion_sort(std::uint64_t* a, std::uint32_t m) {
   }
 }
 
-/// Order-preserving map of floats to unsigned integers: a < b exactly when key(a) < key(b)
-/// (for non-NaN floats with -0 canonicalised). Lets box bounds be merged with integer atomics.
-HLBVH_HD inline std::uint32_t float_to_key(float f) {
+/// The bit pattern of a float.
+HLBVH_HD inline std::uint32_t float_bits(float f) {
 #if HLBVH_DEVICE_CODE
-  const std::uint32_t u = __float_as_uint(f);
+  return __float_as_uint(f);
 #else
   std::uint32_t u;
   __builtin_memcpy(&u, &f, 4);
+  return u;
 #endif
+}
+
+/// Order-preserving map of floats to unsigned integers: a < b exactly when key(a) < key(b)
+/// (for non-NaN floats with -0 canonicalised). Lets box bounds be merged with integer atomics.
+HLBVH_HD inline std::uint32_t float_to_key(float f) {
+  const std::uint32_t u = float_bits(f);
   return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
 }
 HLBVH_HD inline float key_to_float(std::uint32_t k) {

@@ -21,6 +21,7 @@
 #include <cstdint>
 
 #include "core/aabb.hpp"
+#include "core/bits.hpp"
 
 namespace hlbvh::core {
 
@@ -40,15 +41,7 @@ HLBVH_HD inline ExtentLogSum merge(const ExtentLogSum& a, const ExtentLogSum& b)
 }
 
 /// The binary exponent field of a non-negative finite float (0 for zero and subnormals).
-HLBVH_HD inline int exponent_field(float f) {
-  std::uint32_t u;
-#if HLBVH_DEVICE_CODE
-  u = __float_as_uint(f);
-#else
-  __builtin_memcpy(&u, &f, 4);
-#endif
-  return static_cast<int>((u >> 23) & 0xffu);
-}
+HLBVH_HD inline int exponent_field(float f) { return static_cast<int>((float_bits(f) >> 23) & 0xffu); }
 
 /// Adds one valid box: each axis's extent exponent less the box's largest, floored at -8.
 HLBVH_HD inline void add_extent_logs(ExtentLogSum& s, const Aabb& b) {

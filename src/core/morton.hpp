@@ -6,6 +6,7 @@
 #include <type_traits>
 
 #include "core/aabb.hpp"
+#include "core/bits.hpp"
 #include "core/sweep_box.hpp"
 
 #if HLBVH_SIMD_SWEEP && defined(__SSE2__)
@@ -121,15 +122,9 @@ HLBVH_HD inline MortonFrame make_morton_frame(const Aabb& centroid_bounds, SizeF
 HLBVH_HD inline std::uint32_t size_class(float half_max, const MortonFrame& f) {
   // The cubic scale: an axis is only ever stretched (smaller scale), and one never is.
   const float ratio = half_max * max_f(f.inv_half.x, max_f(f.inv_half.y, f.inv_half.z));
-  std::uint32_t u;
-#if HLBVH_DEVICE_CODE
-  u = __float_as_uint(ratio);
-#else
-  __builtin_memcpy(&u, &ratio, 4);
-#endif
   // ratio in [2^-j, 2^-j+1) has biased exponent 127 - j: class j - k, clamped.
   const int last = (1 << f.size.bits) - 1;
-  int level = f.size.exponent0 - static_cast<int>(u >> 23);
+  int level = f.size.exponent0 - static_cast<int>(float_bits(ratio) >> 23);
   level = level > 0 ? level : 0;
   level = level < last ? level : last;
   return static_cast<std::uint32_t>(level);
