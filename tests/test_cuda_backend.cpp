@@ -470,6 +470,7 @@ TEST_F(CudaTest, AResourceThatThrowsPropagates) {
 class GpuLikeBackend : public cpu::Backend {
  public:
   static constexpr std::uint32_t kTopChunk = 1;
+  static constexpr std::uint32_t kPrepareChunk = 1;
   static constexpr std::uint32_t kBottomBlock = 0;
   static constexpr std::uint32_t kTopBlockMax = 0;
   explicit GpuLikeBackend(std::uint32_t seed) : rng_(seed) {}
@@ -500,7 +501,7 @@ class GpuLikeBackend : public cpu::Backend {
   }
 
   template <class T, class Map, class Op>
-  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op) {
+  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op, std::uint32_t /*grain*/ = 0) {
     if (n == 0) return identity;
     const std::uint32_t blocks = std::min<std::uint32_t>((n + 255) / 256, 7);  // an odd grid, to mix
     std::vector<T> partial(blocks, identity);

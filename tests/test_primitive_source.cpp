@@ -1,7 +1,10 @@
 // Primitive boxes: the host computes a triangle's box in SSE registers; it must give the scalar
-// result bit for bit (zeros as +0) and flag every non-finite vertex.
+// result bit for bit (zeros as +0) and flag every non-finite vertex. The prepare pass's summary of
+// a range (bounds, centroid bounds, valid count, first bad index) must not depend on the form
+// that computed it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -9,7 +12,9 @@
 #include <random>
 #include <vector>
 
+#include "core/sweep_box.hpp"
 #include "core/vec3.hpp"
+#include "pipeline/prepare.hpp"
 #include "pipeline/primitive_source.hpp"
 
 namespace hlbvh {
@@ -65,6 +70,61 @@ TEST(PrimitiveSource, TriangleBoxesMatchTheScalarMinMaxAndFlagNonFiniteVertices)
     }
   }
   EXPECT_GT(non_finite, 0);
+}
+
+/// The summary of [b, e) by the portable loop in plain floats (what a device computes).
+pipeline::PrepareSummary<core::ScalarSweep::Box> scalar_summary(const pipeline::TriangleSource& src, std::uint32_t b,
+                                                               std::uint32_t e, core::Aabb* boxes) {
+  using S = core::ScalarSweep;
+  pipeline::PrepareSummary<S::Box> r{S::empty(), S::empty(), 0u, core::kInvalid};
+  pipeline::summarize_range<S>(src, b, e, boxes, r);
+  return r;
+}
+
+void expect_same_box(const core::Aabb& a, const core::Aabb& b, const char* what, std::uint32_t chunk) {
+  EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0) << what << ", chunk at " << chunk;
+}
+
+TEST(PrimitiveSource, PrepareSummariesAgreeAcrossFormsWithBadTrianglesAnywhereInAChunk) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> coord(-3.0f, 3.0f);
+  const std::uint32_t nv = 600, tris = 2000;
+  std::vector<float> v(3 * nv);
+  for (float& c : v) c = coord(rng);
+  v[3 * 5 + 2] = std::numeric_limits<float>::quiet_NaN();
+  v[3 * 333] = -std::numeric_limits<float>::infinity();
+  std::vector<std::uint32_t> idx(3 * tris);
+  for (std::uint32_t& i : idx) i = static_cast<std::uint32_t>(rng() % (nv - 1));
+  idx[3 * 100 + 1] = nv - 1;  // the last vertex (no 16-byte load) in the middle of a chunk
+  idx[3 * 1999 + 2] = nv - 1;
+  for (const bool with_bad_index : {false, true}) {
+    if (with_bad_index) idx[3 * 1500] = nv;  // out of range: reported, nothing else about it asserted
+    for (const bool indexed : {true, false}) {
+      // The soup's last triangle ends on the last vertex.
+      const pipeline::TriangleSource src{v.data(), nv, indexed ? idx.data() : nullptr, indexed ? tris : nv / 3};
+      int non_finite_chunks = 0;
+      for (std::uint32_t b = 0; b < src.count; b += 64) {
+        const std::uint32_t e = std::min(src.count, b + 64);
+        std::vector<core::Aabb> fast_boxes(src.count), plain_boxes(src.count);
+        pipeline::PrepareSummary<core::DefaultSweep::Box> fast{core::DefaultSweep::empty(), core::DefaultSweep::empty(), 0u,
+                                                               core::kInvalid};
+        pipeline::summarize<core::DefaultSweep>(src, b, e, fast_boxes.data(), fast);
+        const auto plain = scalar_summary(src, b, e, plain_boxes.data());
+        EXPECT_EQ(fast.valid, plain.valid) << "chunk at " << b;
+        EXPECT_EQ(fast.first_bad, plain.first_bad) << "chunk at " << b;
+        if (plain.valid > 0) {
+          expect_same_box(core::DefaultSweep::aabb(fast.box), core::ScalarSweep::aabb(plain.box), "bounds", b);
+          expect_same_box(core::DefaultSweep::aabb(fast.cbox), core::ScalarSweep::aabb(plain.cbox), "centroid bounds", b);
+        }
+        if (plain.valid < e - b && plain.first_bad == core::kInvalid) ++non_finite_chunks;
+        for (std::uint32_t t = b; t < e; ++t) {
+          core::Aabb box;
+          if (t < plain.first_bad && src.box(t, box)) expect_same_box(fast_boxes[t], plain_boxes[t], "box", t);
+        }
+      }
+      EXPECT_GT(non_finite_chunks, 0) << "the mesh must exercise the redone chunks";
+    }
+  }
 }
 
 }  // namespace

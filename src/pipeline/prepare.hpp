@@ -2,10 +2,12 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "core/refs.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/build_state.hpp"
+#include "pipeline/primitive_source.hpp"
 
 namespace hlbvh::pipeline {
 
@@ -27,38 +29,107 @@ HLBVH_HD inline PrepareSummary<typename Sweep::Box> merge_summaries(const Prepar
           a.first_bad < b.first_bad ? a.first_bad : b.first_bad};
 }
 
+/// Adds primitives [b, e) to `r`, writing their boxes: any source, any backend.
+template <class Sweep, class Src>
+HLBVH_HD inline void summarize_range(const Src& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
+                                     PrepareSummary<typename Sweep::Box>& r) {
+  for (std::uint32_t i = b; i < e; ++i) {
+    typename Sweep::Box box;
+    const PrimStatus st = src.template prepare_box<Sweep>(i, boxes[i], box);
+    if (st == PrimStatus::ok) {
+      r.box = Sweep::merge(r.box, box);
+      r.cbox = Sweep::merge(r.cbox, Sweep::centroid_point(box));
+      ++r.valid;
+    } else if (st == PrimStatus::bad_index && i < r.first_bad) {
+      r.first_bad = i;
+    }
+  }
+}
+
+#if HLBVH_SIMD_SWEEP
+/// The host's form for triangles, which dominates the pass: a loop that assumes every vertex
+/// finite and every index in range, keeping the bounds in registers and a sum of p - p over the
+/// vertices (NaN once any coordinate is not finite); the chunk is redone by summarize_range when
+/// that sum is NaN, and summarize_range takes over at a triangle whose largest index is the last
+/// vertex (the 16-byte loads need one more) or out of range. The same boxes and bounds.
+template <bool kIndexed>
+inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
+                                PrepareSummary<core::SimdSweep::Box>& r) {
+  using Sweep = core::SimdSweep;
+  const __m128 zero = _mm_setzero_ps();
+  const __m128 half = _mm_set1_ps(0.5f);
+  Sweep::Box box = Sweep::empty(), cbox = Sweep::empty();
+  __m128 not_finite = zero;
+  std::uint32_t i = b;
+  for (; i < e; ++i) {
+    const std::uint32_t v0 = kIndexed ? src.indices[3 * i] : 3 * i;
+    const std::uint32_t v1 = kIndexed ? src.indices[3 * i + 1] : 3 * i + 1;
+    const std::uint32_t v2 = kIndexed ? src.indices[3 * i + 2] : 3 * i + 2;
+    const std::uint32_t top = v0 > v1 ? (v0 > v2 ? v0 : v2) : (v1 > v2 ? v1 : v2);
+    if (top + 1 >= src.num_vertices) break;  // (top + 1 cannot wrap: vertex counts are below 2^32)
+    const __m128 p = src.wide_vertex(v0), q = src.wide_vertex(v1), t = src.wide_vertex(v2);
+    not_finite = _mm_add_ps(not_finite, _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(t, t)));
+    const Sweep::Box tri{_mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, t)), zero),
+                         _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, t)), zero)};
+    Sweep::store(boxes + i, tri);
+    box = Sweep::merge(box, tri);
+    const __m128 c = _mm_add_ps(_mm_mul_ps(tri.lo, half), _mm_mul_ps(tri.hi, half));  // centroid_point
+    cbox = Sweep::merge(cbox, Sweep::Box{c, c});
+  }
+  if ((_mm_movemask_ps(_mm_cmpeq_ps(not_finite, zero)) & 7) != 7) {
+    summarize_range<Sweep>(src, b, e, boxes, r);  // a coordinate is not finite: the careful way
+    return;
+  }
+  r.box = Sweep::merge(r.box, box);
+  r.cbox = Sweep::merge(r.cbox, cbox);
+  r.valid += i - b;
+  summarize_range<Sweep>(src, i, e, boxes, r);
+}
+#endif
+
+/// Adds primitives [b, e) to `r`: the host's triangle loop where it applies.
+template <class Sweep, class Src>
+HLBVH_HD inline void summarize(const Src& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
+                               PrepareSummary<typename Sweep::Box>& r) {
+#if HLBVH_SIMD_SWEEP
+  if constexpr (std::is_same_v<Sweep, core::SimdSweep> && std::is_same_v<Src, TriangleSource>) {
+    if (src.indices)
+      summarize_triangles<true>(src, b, e, boxes, r);
+    else
+      summarize_triangles<false>(src, b, e, boxes, r);
+    return;
+  }
+#endif
+  summarize_range<Sweep>(src, b, e, boxes, r);
+}
+
 /// Returns the first primitive with an index out of range, or kInvalid. Primitives with a
-/// non-finite coordinate (or an inverted box) are excluded; the sources make -0 +0 so bounds are exact.
+/// non-finite coordinate (or an inverted box) are excluded; the sources make -0 +0 so bounds are
+/// exact.
 template <class B, class Key, class Src>
 std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
   const std::uint32_t m = src.count;
   s.input_count = m;
   auto boxes = be.template alloc<core::Aabb>(m);
-  auto valid = be.template alloc<std::uint32_t>(m);
   core::Aabb* bx = boxes.data();
-  std::uint32_t* ok = valid.data();
 
-  // Step: one pass writes each box and its validity and reduces the bounds (the backends run
-  // the map exactly once per index, so it may write).
+  // Step: one pass writes each box and reduces the bounds and the valid count (the backends
+  // run the map exactly once per index, so it may write). A map call covers a chunk of
+  // primitives (the backend's kPrepareChunk: on the host a loop that keeps the bounds in
+  // registers, on a device one primitive per thread).
   using Sweep = typename B::Sweep;
   using Summary = PrepareSummary<typename Sweep::Box>;
+  constexpr std::uint32_t K = B::kPrepareChunk;
   const Summary none{Sweep::empty(), Sweep::empty(), 0u, core::kInvalid};
   const Summary sum = be.reduce(
-      m, none,
-      [=] HLBVH_LAMBDA(std::uint32_t i) {
+      m / K + (m % K != 0 ? 1u : 0u), none,
+      [=] HLBVH_LAMBDA(std::uint32_t chunk) {
         Summary r = none;
-        if (!src.indices_ok(i)) {
-          ok[i] = 0;
-          r.first_bad = i;
-          return r;
-        }
-        typename Sweep::Box b;
-        const bool finite = src.template box_as<Sweep>(i, bx[i], b);
-        ok[i] = finite ? 1u : 0u;
-        if (finite) r = {b, Sweep::centroid_point(b), 1u, core::kInvalid};
+        summarize<Sweep>(src, chunk * K, m - chunk * K < K ? m : chunk * K + K, bx, r);
         return r;
       },
-      [] HLBVH_LAMBDA(const Summary& a, const Summary& b) { return merge_summaries<Sweep>(a, b); });
+      [] HLBVH_LAMBDA(const Summary& a, const Summary& b) { return merge_summaries<Sweep>(a, b); },
+      B::kPrepareGrain);
   if (sum.first_bad != core::kInvalid) return sum.first_bad;
 
   // Step: compact the valid primitives (skipped when none is excluded, the common case).
@@ -66,6 +137,14 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
   if (s.n == m) {
     s.boxes = std::move(boxes);
   } else {
+    // Which primitives are valid, found again (the box alone cannot say: min/max drop a NaN).
+    auto valid = be.template alloc<std::uint32_t>(m);
+    std::uint32_t* ok = valid.data();
+    be.for_each(m, [=] HLBVH_LAMBDA(std::uint32_t i) {
+      core::Aabb stored;
+      typename Sweep::Box b;
+      ok[i] = src.template prepare_box<Sweep>(i, stored, b) == PrimStatus::ok ? 1u : 0u;
+    });
     auto slot = be.template alloc<std::uint32_t>(m);
     be.exclusive_scan(ok, slot.data(), m);
     s.boxes = be.template alloc<core::Aabb>(s.n);

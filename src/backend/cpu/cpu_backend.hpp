@@ -29,6 +29,10 @@ class Backend {
 
   /// Clusters per work item when the top level bins large tasks (local bins, then one merge).
   static constexpr std::uint32_t kTopChunk = 256;
+  /// Primitives per map call of the prepare pass (a loop whose bounds stay in registers), and
+  /// such calls per parallel task.
+  static constexpr std::uint32_t kPrepareChunk = 64;
+  static constexpr std::uint32_t kPrepareGrain = 64;
   static constexpr const char* kName = "cpu";
   /// Bottom tasks of at most bottom_block_size() primitives are built depth-first by one thread
   /// into output-format blocks (pipeline/bottom_block.hpp): a block's primitives stay in cache.
@@ -77,11 +81,12 @@ class Backend {
 
   /// Reduction of map(i) with an associative, commutative op whose result is order-independent
   /// (min, max, integer sums): the same on any thread count. map(i) runs exactly once per i, so
-  /// it may also write (a stage can fuse a pass into its reduction).
+  /// it may also write (a stage can fuse a pass into its reduction). `grain`: items per parallel
+  /// task, 0 for the default (light items).
   template <class T, class Map, class Op>
-  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op) {
+  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op, std::uint32_t grain = 0) {
     return tbb::parallel_reduce(
-        tbb::blocked_range<std::uint32_t>(0, n, 4096), identity,
+        tbb::blocked_range<std::uint32_t>(0, n, grain == 0 ? 4096 : grain), identity,
         [&](const auto& r, T acc) {
           Map local = map;  // a local copy: see above
           for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc = op(acc, local(i));

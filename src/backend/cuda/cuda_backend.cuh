@@ -237,6 +237,9 @@ class Backend {
   /// Clusters per work item when the top level bins large tasks: one, each merged into its
   /// task's bins with integer atomics (the seed's per-cluster binning).
   static constexpr std::uint32_t kTopChunk = 1;
+  /// One primitive per thread in the prepare pass (the CPU's grain is unused).
+  static constexpr std::uint32_t kPrepareChunk = 1;
+  static constexpr std::uint32_t kPrepareGrain = 0;
   static constexpr const char* kName = "cuda";
   /// No depth-first blocks: bottom tasks go breadth-first to kSerialBottomTask primitives.
   static constexpr std::uint32_t kBottomBlock = 0;
@@ -272,9 +275,10 @@ class Backend {
 
   /// Reduction of map(i) over [0, n) with op (order-independent: min, max, integer sums).
   /// One partial per block, then one block over the partials, then one read. map(i) runs exactly
-  /// once per i, so it may also write (prepare fuses its box pass into its reduction).
+  /// once per i, so it may also write (prepare fuses its box pass into its reduction). `grain`
+  /// is the CPU backend's hint, unused here.
   template <class T, class Map, class Op>
-  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op) {
+  [[nodiscard]] T reduce(std::uint32_t n, T identity, Map map, Op op, std::uint32_t /*grain*/ = 0) {
     static_assert(std::is_trivially_copyable_v<T>, "reduce needs a trivially copyable type");
     if (n == 0) return identity;
     const std::uint32_t blocks = grid(n, kReduceBlocksPerSm);
