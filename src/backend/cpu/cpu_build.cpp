@@ -52,7 +52,9 @@ Bvh build_any(const Src& src, const Options& options) {
     return options.morton_bits == 63 ? build_on_cpu<std::uint64_t>(src, options)
                                      : build_on_cpu<std::uint32_t>(src, options);
   };
-  if (options.threads == 0) return run();
+  // An arena only when it changes the thread count: making one costs each build a hand-over of
+  // the workers.
+  if (options.threads == 0 || options.threads == tbb::this_task_arena::max_concurrency()) return run();
   tbb::task_arena arena(options.threads);
   return arena.execute(run);
 }
