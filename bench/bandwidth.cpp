@@ -67,9 +67,9 @@ ByteModel pipeline_bytes(std::size_t triangles, std::size_t vertices, std::size_
     m.total += bytes;
   };
   // prepare: one pass reads 12 B of indices per triangle and 12 B per vertex (at least once)
-  // and writes the 24 B box and a 4 B valid flag, reducing the bounds on the way. (Compaction
-  // runs only when a triangle is excluded and is not counted.)
-  term("prepare", n * (12 + 24 + 4) + v * 12);
+  // and writes the 24 B box, reducing the bounds on the way. (The validity flags and the
+  // compaction exist only when a triangle is excluded and are not counted.)
+  term("prepare", n * (12 + 24) + v * 12);
   // morton: read the 24 B box, write the code and the 4 B identity index.
   term("morton", n * (24 + key + 4));
   // sort: per pass, a histogram pass reading the codes and a scatter reading and writing one
