@@ -98,7 +98,10 @@ TEST(PrimitiveSource, PrepareSummariesAgreeAcrossFormsWithBadTrianglesAnywhereIn
   idx[3 * 100 + 1] = nv - 1;  // the last vertex (no 16-byte load) in the middle of a chunk
   idx[3 * 1999 + 2] = nv - 1;
   for (const bool with_bad_index : {false, true}) {
-    if (with_bad_index) idx[3 * 1500] = nv;  // out of range: reported, nothing else about it asserted
+    if (with_bad_index) {  // out of range: reported, nothing else about it asserted
+      idx[3 * 1500] = nv;
+      idx[3 * 1700 + 2] = 0xffffffffu;  // no wrap to a small index on the way
+    }
     for (const bool indexed : {true, false}) {
       // The soup's last triangle ends on the last vertex.
       const pipeline::TriangleSource src{v.data(), nv, indexed ? idx.data() : nullptr, indexed ? tris : nv / 3};

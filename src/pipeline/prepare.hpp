@@ -60,13 +60,16 @@ inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std:
   const __m128 half = _mm_set1_ps(0.5f);
   Sweep::Box box = Sweep::empty(), cbox = Sweep::empty();
   __m128 not_finite = zero;
+  // From this index on a triangle leaves the loop: the last vertex (no 16-byte load) or out of
+  // range (an index may be anything, 2^32 - 1 included, so no "+ 1" on it).
+  const std::uint32_t last = src.num_vertices == 0 ? 0u : src.num_vertices - 1;
   std::uint32_t i = b;
   for (; i < e; ++i) {
     const std::uint32_t v0 = kIndexed ? src.indices[3 * i] : 3 * i;
     const std::uint32_t v1 = kIndexed ? src.indices[3 * i + 1] : 3 * i + 1;
     const std::uint32_t v2 = kIndexed ? src.indices[3 * i + 2] : 3 * i + 2;
     const std::uint32_t top = v0 > v1 ? (v0 > v2 ? v0 : v2) : (v1 > v2 ? v1 : v2);
-    if (top + 1 >= src.num_vertices) break;  // (top + 1 cannot wrap: vertex counts are below 2^32)
+    if (top >= last) break;
     const __m128 p = src.wide_vertex(v0), q = src.wide_vertex(v1), t = src.wide_vertex(v2);
     not_finite = _mm_add_ps(not_finite, _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(t, t)));
     const Sweep::Box tri{_mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, t)), zero),
