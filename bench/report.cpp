@@ -5,10 +5,14 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
+#include <vector>
+
+#include "timing.hpp"
 
 namespace hlbvh::bench {
 
@@ -34,6 +38,28 @@ std::optional<double> vs_commit_low(const MeshResult& m, const BuilderResult& b)
   const BuilderResult* low = find(m, "embree-commit-low");
   if (!low || low->ms <= 0) return std::nullopt;
   return b.ms / low->ms;
+}
+
+/// Our time over Embree LOW's commit, round by round. With the builders interleaved, the runs
+/// of one round share the machine's state (a busy neighbour, the memory's load), so a round's
+/// ratio cancels most of what that state does to both; the median of the rounds' ratios moves
+/// less from hour to hour than the ratio of the two medians. None for the sequential schedule.
+struct RoundRatios {
+  double median = 0, min = 0, max = 0;
+  std::size_t rounds = 0;
+};
+
+std::optional<RoundRatios> round_ratios(const RunInfo& info, const MeshResult& m) {
+  if (info.schedule == "sequential") return std::nullopt;
+  const BuilderResult* ours = find(m, "hlbvh");
+  const BuilderResult* low = find(m, "embree-commit-low");
+  if (!ours || !low || ours->runs_ms.size() != low->runs_ms.size()) return std::nullopt;
+  std::vector<double> r;
+  for (std::size_t k = 0; k < ours->runs_ms.size(); ++k)
+    if (low->runs_ms[k] > 0) r.push_back(ours->runs_ms[k] / low->runs_ms[k]);
+  if (r.empty()) return std::nullopt;
+  const auto [lo, hi] = std::minmax_element(r.begin(), r.end());
+  return RoundRatios{median(r), *lo, *hi, r.size()};
 }
 
 std::string or_dash(const std::optional<double>& v, const char* format) {
@@ -90,6 +116,12 @@ void print_markdown(const RunInfo& info, const std::vector<MeshResult>& meshes) 
                m.name, stages, m.stages_sum_ms, m.bandwidth_floor_ms, m.bytes.total / 1e6,
                machine_line(info));
   }
+  for (const MeshResult& m : meshes) {
+    if (const auto r = round_ratios(info, m))
+      fmt::print("- {}: time / embree-commit-low round by round (each round runs both): median {:.2f}, range "
+                 "{:.2f}-{:.2f} over {} rounds.\n",
+                 m.name, r->median, r->min, r->max, r->rounds);
+  }
   print_ray_markdown(info, meshes);
 }
 
@@ -132,6 +164,10 @@ void write_json(const std::string& path, const RunInfo& info, const std::vector<
     for (const auto& [name, ms] : m.stages_ms) stages[name] = ms;
     jm["hlbvh_stages_ms"] = stages;
     jm["hlbvh_stages_sum_ms"] = m.stages_sum_ms;
+    const auto rounds = round_ratios(info, m);
+    jm["time_over_embree_commit_low_by_round"] =
+        rounds ? json{{"median", rounds->median}, {"min", rounds->min}, {"max", rounds->max}, {"rounds", rounds->rounds}}
+               : json(nullptr);
     jm["clusters"] = m.clusters;
     json terms = json::object();
     for (const auto& [name, bytes] : m.bytes.terms) terms[name] = bytes;
