@@ -72,11 +72,18 @@ struct TopDecision {
   core::Aabb box;
 };
 
-/// Whether the cluster at position p of task t goes to the left child.
-HLBVH_HD inline bool goes_left(const TopView& v, const TopTask& t, const TopDecision& d,
-                               const core::BinFrame& frame, std::uint32_t p) {
+/// Packs a cluster's bins on the three axes, axis a in byte a (as core::bin_item returns them).
+HLBVH_HD inline std::uint32_t pack_bins(const int bin[3]) {
+  return static_cast<std::uint32_t>(bin[0]) | static_cast<std::uint32_t>(bin[1]) << 8 |
+         static_cast<std::uint32_t>(bin[2]) << 16;
+}
+
+/// Whether the cluster at position p of task t goes to the left child; `bin_codes[p]` holds the
+/// bins it was binned into.
+HLBVH_HD inline bool goes_left(const std::uint32_t* bin_codes, const TopTask& t, const TopDecision& d,
+                               std::uint32_t p) {
   if (d.axis < 0) return p - t.begin < (t.end - t.begin) / 2;
-  return core::bin_index(frame, v.cluster_centroid[v.perm[p]], d.axis) <= d.bin;
+  return static_cast<int>((bin_codes[p] >> (8 * d.axis)) & 0xffu) <= d.bin;
 }
 
 /// Index of the task that owns chunk j: the last task whose first chunk is <= j.
@@ -110,8 +117,9 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   auto perm = be.template alloc<std::uint32_t>(C);
   auto tmp = be.template alloc<std::uint32_t>(C);
-  // The depth-first tasks' bins of each position (top_block.hpp); a device has none.
-  auto bin_codes = be.template alloc<std::uint32_t>(B::kTopBlockMax > 0 ? C : 0);
+  // The bins of each position, kept by the binning for the partition (the level passes' and
+  // the depth-first tasks' of top_block.hpp).
+  auto bin_codes = be.template alloc<std::uint32_t>(C);
   auto queue_a = be.template alloc<TopTask>(C);
   auto queue_b = be.template alloc<TopTask>(C);
   s.top_levels = be.template alloc<std::uint32_t>(C);
@@ -195,14 +203,18 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       if (CH == 1) {  // not `if constexpr`: nvcc's extended lambdas cannot first-capture there
         const std::uint32_t c = v.perm[p0];
         const core::Bin one{v.cluster_box[c], v.cluster_prims[c]};
-        for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + core::bin_index(frame, v.cluster_centroid[c], a), one);
+        int bin[3];
+        core::bin_indices(frame, v.cluster_centroid[c], bin);
+        for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + bin[a], one);
+        codes[p0] = pack_bins(bin);
       } else {
         // Local bins in the backend's box form (SSE on the host), merged once per chunk.
         core::SweepBin<Sweep> local[3 * core::kMaxBins];
         for (int i = 0; i < 3 * nb; ++i) local[i] = core::SweepBin<Sweep>::empty();
         for (std::uint32_t p = p0; p < p1; ++p) {
           const std::uint32_t c = v.perm[p];
-          core::bin_item(local, nb, frame, v.cluster_centroid[c], Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
+          codes[p] = core::bin_item(local, nb, frame, v.cluster_centroid[c], Sweep::load(v.cluster_box[c]),
+                                    v.cluster_prims[c]);
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i].bin());
       }
@@ -232,11 +244,10 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
       const TopTask t = in[ti];
       const TopDecision d = dec[rank[ti]];
-      const core::BinFrame frame = core::make_bin_frame(t.cbounds, nb);
       const std::uint32_t p0 = t.begin + (j - cbeg[ti]) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       std::uint32_t c = 0;
-      for (std::uint32_t p = p0; p < p1; ++p) c += goes_left(v, t, d, frame, p) ? 1u : 0u;
+      for (std::uint32_t p = p0; p < p1; ++p) c += goes_left(codes, t, d, p) ? 1u : 0u;
       lc[j] = c;
     }, 1);
     const std::uint32_t total_left = be.exclusive_scan(lc, left_begin.data(), total_chunks);
@@ -251,7 +262,6 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
       const TopTask t = in[ti];
       const TopDecision d = dec[rank[ti]];
-      const core::BinFrame frame = core::make_bin_frame(t.cbounds, nb);
       const std::uint32_t first = cbeg[ti];
       const std::uint32_t nleft = lb[first + nch[ti]] - lb[first];
       const std::uint32_t p0 = t.begin + (j - first) * CH;
@@ -259,7 +269,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       std::uint32_t l = lb[j] - lb[first];  // lefts before this chunk within the task
       core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
       for (std::uint32_t p = p0; p < p1; ++p) {
-        const bool to_left = goes_left(v, t, d, frame, p);
+        const bool to_left = goes_left(codes, t, d, p);
         const std::uint32_t dst = to_left ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
         const std::uint32_t c = v.perm[p];
         tp[dst] = c;
