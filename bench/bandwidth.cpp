@@ -58,8 +58,7 @@ ByteModel pipeline_bytes(std::size_t triangles, std::size_t vertices, std::size_
   const double v = static_cast<double>(vertices);
   const double c = static_cast<double>(clusters);
   const double key = morton_bits > 32 ? 8.0 : 4.0;      // bytes of one Morton code
-  const double item = morton_bits > 32 ? 16.0 : 8.0;    // packed (code, index) item of the sort
-  const int passes = (morton_bits + 10) / 11;           // radix passes of <= 11 bits
+  const int passes = (morton_bits + 10) / 11;           // 30-bit codes: LSD passes of <= 11 bits
   const double inner = n > 0 ? n - 1 : 0;               // bottom inner nodes before collapsing
   ByteModel m;
   auto term = [&](const char* stage, double bytes) {
@@ -72,10 +71,16 @@ ByteModel pipeline_bytes(std::size_t triangles, std::size_t vertices, std::size_
   term("prepare", n * (12 + 24) + v * 12);
   // morton: read the 24 B box, write the code and the 4 B identity index.
   term("morton", n * (24 + key + 4));
-  // sort: per pass, a histogram pass reading the codes and a scatter reading and writing one
-  // (code, index) item; then the gather of boxes into sorted order (4 B index, 24 B box read,
-  // 24 B box written).
-  term("sort", passes * n * (key + 2 * item) + n * (4 + 24 + 24));
+  // sort, as the CPU backend does it (backend/cpu/sort_codes.hpp): 63-bit codes in two phases,
+  // the items pass (read the code, write an 8 B (high bits, index) item, counting the top digit
+  // on the way), one most-significant-digit scatter (read and write the item), then each bucket
+  // sorted in cache with its runs, whose low bits are read through the indices (8 B) and written
+  // out with the index (8 + 4 B); 30-bit codes by LSD passes over 8 B items (the items pass, a
+  // scatter per pass, a count for each pass after the first). Then the gather of boxes into
+  // sorted order (4 B index, 24 B box read, 24 B box written).
+  const double sort_bytes = morton_bits > 32 ? n * (8 + 8 + 16 + 8 + 12)
+                                             : n * (4 + 8) + passes * n * 16 + (passes - 1) * n * 8;
+  term("sort", sort_bytes + n * (4 + 24 + 24));
   // clusters: head flags (read codes, write 4 B), scan of the flags (read 4, write 4 B ranks),
   // compaction (read flags), the collision statistic (read codes).
   term("clusters", n * (key + 4 + 4 + 4 + 4 + key));
