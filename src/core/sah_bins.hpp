@@ -87,17 +87,25 @@ HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
 #endif
 }
 
+/// A position's bins on the three axes in one word, axis a in byte a (kept for the partition).
+HLBVH_HD inline std::uint32_t pack_bins(const int bin[3]) {
+  static_assert(kMaxBins <= 256, "a bin index fits a byte");
+  return static_cast<std::uint32_t>(bin[0]) | static_cast<std::uint32_t>(bin[1]) << 8 |
+         static_cast<std::uint32_t>(bin[2]) << 16;
+}
+
+/// The bin on `axis` of a pack_bins word.
+HLBVH_HD inline int bin_of(std::uint32_t packed, int axis) { return static_cast<int>((packed >> (8 * axis)) & 0xffu); }
+
 /// Adds an item (centroid c, box, weight) to its bin on each of the three axes; `bins` holds
-/// the axes' bins one after another, `nb` each. Returns the three bins, axis a in byte a.
+/// the axes' bins one after another, `nb` each. Returns the three bins as pack_bins does.
 template <class Sweep>
 HLBVH_HD inline std::uint32_t bin_item(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const Vec3& c,
                                        const typename Sweep::Box& box, std::uint32_t weight) {
-  static_assert(kMaxBins <= 256, "a bin index fits a byte");
   int bin[3];
   bin_indices(f, c, bin);
   for (int a = 0; a < 3; ++a) bins[a * nb + bin[a]].add(box, weight);
-  return static_cast<std::uint32_t>(bin[0]) | static_cast<std::uint32_t>(bin[1]) << 8 |
-         static_cast<std::uint32_t>(bin[2]) << 16;
+  return pack_bins(bin);
 }
 
 /// The best boundary: left child = bins [0, bin], right child = bins (bin, bins).

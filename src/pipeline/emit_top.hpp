@@ -72,18 +72,12 @@ struct TopDecision {
   core::Aabb box;
 };
 
-/// Packs a cluster's bins on the three axes, axis a in byte a (as core::bin_item returns them).
-HLBVH_HD inline std::uint32_t pack_bins(const int bin[3]) {
-  return static_cast<std::uint32_t>(bin[0]) | static_cast<std::uint32_t>(bin[1]) << 8 |
-         static_cast<std::uint32_t>(bin[2]) << 16;
-}
-
 /// Whether the cluster at position p of task t goes to the left child; `bin_codes[p]` holds the
-/// bins it was binned into.
+/// bins it was binned into (core::pack_bins).
 HLBVH_HD inline bool goes_left(const std::uint32_t* bin_codes, const TopTask& t, const TopDecision& d,
                                std::uint32_t p) {
   if (d.axis < 0) return p - t.begin < (t.end - t.begin) / 2;
-  return static_cast<int>((bin_codes[p] >> (8 * d.axis)) & 0xffu) <= d.bin;
+  return core::bin_of(bin_codes[p], d.axis) <= d.bin;
 }
 
 /// Index of the task that owns chunk j: the last task whose first chunk is <= j.
@@ -206,7 +200,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         int bin[3];
         core::bin_indices(frame, v.cluster_centroid[c], bin);
         for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + bin[a], one);
-        codes[p0] = pack_bins(bin);
+        codes[p0] = core::pack_bins(bin);
       } else {
         // Local bins in the backend's box form (SSE on the host), merged once per chunk.
         core::SweepBin<Sweep> local[3 * core::kMaxBins];

@@ -29,13 +29,25 @@ HLBVH_HD inline PrepareSummary<typename Sweep::Box> merge_summaries(const Prepar
           a.first_bad < b.first_bad ? a.first_bad : b.first_bad};
 }
 
+/// What the prepare pass finds for one primitive.
+enum class PrimStatus : std::uint32_t { ok, non_finite, bad_index };
+
+/// Primitive i's status; unless its indices are out of range, its box is stored and returned in
+/// `Sweep`'s form.
+template <class Sweep, class Src>
+HLBVH_HD inline PrimStatus prepare_box(const Src& src, std::uint32_t i, core::Aabb& stored,
+                                       typename Sweep::Box& out) {
+  if (!src.indices_ok(i)) return PrimStatus::bad_index;
+  return src.template box_as<Sweep>(i, stored, out) ? PrimStatus::ok : PrimStatus::non_finite;
+}
+
 /// Adds primitives [b, e) to `r`, writing their boxes: any source, any backend.
 template <class Sweep, class Src>
 HLBVH_HD inline void summarize_range(const Src& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
                                      PrepareSummary<typename Sweep::Box>& r) {
   for (std::uint32_t i = b; i < e; ++i) {
     typename Sweep::Box box;
-    const PrimStatus st = src.template prepare_box<Sweep>(i, boxes[i], box);
+    const PrimStatus st = prepare_box<Sweep>(src, i, boxes[i], box);
     if (st == PrimStatus::ok) {
       r.box = Sweep::merge(r.box, box);
       r.cbox = Sweep::merge(r.cbox, Sweep::centroid_point(box));
@@ -56,10 +68,8 @@ template <bool kIndexed>
 inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
                                 PrepareSummary<core::SimdSweep::Box>& r) {
   using Sweep = core::SimdSweep;
-  const __m128 zero = _mm_setzero_ps();
-  const __m128 half = _mm_set1_ps(0.5f);
   Sweep::Box box = Sweep::empty(), cbox = Sweep::empty();
-  __m128 not_finite = zero;
+  __m128 not_finite = _mm_setzero_ps();
   // From this index on a triangle leaves the loop: the last vertex (no 16-byte load) or out of
   // range (an index may be anything, 2^32 - 1 included, so no "+ 1" on it).
   const std::uint32_t last = src.num_vertices == 0 ? 0u : src.num_vertices - 1;
@@ -71,15 +81,13 @@ inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std:
     const std::uint32_t top = v0 > v1 ? (v0 > v2 ? v0 : v2) : (v1 > v2 ? v1 : v2);
     if (top >= last) break;
     const __m128 p = src.wide_vertex(v0), q = src.wide_vertex(v1), t = src.wide_vertex(v2);
-    not_finite = _mm_add_ps(not_finite, _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(t, t)));
-    const Sweep::Box tri{_mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, t)), zero),
-                         _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, t)), zero)};
+    not_finite = _mm_add_ps(not_finite, TriangleSource::non_finite_lanes(p, q, t));
+    const Sweep::Box tri = TriangleSource::simd_box(p, q, t);
     Sweep::store(boxes + i, tri);
     box = Sweep::merge(box, tri);
-    const __m128 c = _mm_add_ps(_mm_mul_ps(tri.lo, half), _mm_mul_ps(tri.hi, half));  // centroid_point
-    cbox = Sweep::merge(cbox, Sweep::Box{c, c});
+    cbox = Sweep::merge(cbox, Sweep::centroid_point(tri));
   }
-  if ((_mm_movemask_ps(_mm_cmpeq_ps(not_finite, zero)) & 7) != 7) {
+  if (!TriangleSource::all_finite(not_finite)) {
     summarize_range<Sweep>(src, b, e, boxes, r);  // a coordinate is not finite: the careful way
     return;
   }
@@ -146,7 +154,7 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
     be.for_each(m, [=] HLBVH_LAMBDA(std::uint32_t i) {
       core::Aabb stored;
       typename Sweep::Box b;
-      ok[i] = src.template prepare_box<Sweep>(i, stored, b) == PrimStatus::ok ? 1u : 0u;
+      ok[i] = prepare_box<Sweep>(src, i, stored, b) == PrimStatus::ok ? 1u : 0u;
     });
     auto slot = be.template alloc<std::uint32_t>(m);
     be.exclusive_scan(ok, slot.data(), m);

@@ -9,9 +9,6 @@
 
 namespace hlbvh::pipeline {
 
-/// What the prepare pass finds for one primitive.
-enum class PrimStatus : std::uint32_t { ok, non_finite, bad_index };
-
 /// Triangles; `indices` null means a soup (triangle i = vertices 3i..3i+2).
 struct TriangleSource {
   const float* vertices;
@@ -66,45 +63,28 @@ struct TriangleSource {
     return finite;
   }
 
-  /// The prepare pass's view of triangle i: whether its indices are in range (else nothing is
-  /// written) and its box finite; the box is stored and returned in `Sweep`'s form.
-  template <class Sweep>
-  HLBVH_HD PrimStatus prepare_box(std::uint32_t i, core::Aabb& stored, typename Sweep::Box& out) const {
-#if HLBVH_SIMD_SWEEP
-    if constexpr (std::is_same_v<Sweep, core::SimdSweep>) {
-      // One range check on the largest index instead of three, which also says whether every
-      // vertex has another after it to cover a 16-byte load.
-      const std::uint32_t a = indices ? indices[3 * i] : 3 * i;
-      const std::uint32_t b = indices ? indices[3 * i + 1] : 3 * i + 1;
-      const std::uint32_t c = indices ? indices[3 * i + 2] : 3 * i + 2;
-      const std::uint32_t top = a > b ? (a > c ? a : c) : (b > c ? b : c);
-      if (indices && top >= num_vertices) return PrimStatus::bad_index;
-      const bool finite = top + 1 < num_vertices ? simd_box(wide_vertex(a), wide_vertex(b), wide_vertex(c), out)
-                                                 : simd_box(vertex_lanes(a), vertex_lanes(b), vertex_lanes(c), out);
-      core::SimdSweep::store(&stored, out);
-      return finite ? PrimStatus::ok : PrimStatus::non_finite;
-    }
-#endif
-    if (!indices_ok(i)) return PrimStatus::bad_index;
-    return box_as<Sweep>(i, stored, out) ? PrimStatus::ok : PrimStatus::non_finite;
-  }
-
 #if HLBVH_SIMD_SWEEP
   /// The box of vertices p, q, r (lanes 0-2) in SSE registers: the same bits as the scalar path
   /// for finite input (min/max differ from min_f/max_f only in the sign of a zero, and + 0
-  /// makes that +0); p - p is 0 for a finite coordinate and NaN otherwise.
-  static bool simd_box(__m128 p, __m128 q, __m128 r, core::SimdSweep::Box& out) {
+  /// makes that +0).
+  static core::SimdSweep::Box simd_box(__m128 p, __m128 q, __m128 r) {
     const __m128 zero = _mm_setzero_ps();
-    const __m128 bad = _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(r, r));
-    out.lo = _mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, r)), zero);
-    out.hi = _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, r)), zero);
-    return (_mm_movemask_ps(_mm_cmpeq_ps(bad, zero)) & 7) == 7;
+    return {_mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, r)), zero), _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, r)), zero)};
   }
+  /// 0 in lanes 0-2 exactly when every coordinate of p, q, r is finite (p - p is 0 for a finite
+  /// coordinate and NaN otherwise); sums of these stay 0 or become NaN.
+  static __m128 non_finite_lanes(__m128 p, __m128 q, __m128 r) {
+    return _mm_add_ps(_mm_add_ps(_mm_sub_ps(p, p), _mm_sub_ps(q, q)), _mm_sub_ps(r, r));
+  }
+  /// Whether lanes 0-2 of a non_finite_lanes value (or a sum of them) say "all finite".
+  static bool all_finite(__m128 lanes) { return (_mm_movemask_ps(_mm_cmpeq_ps(lanes, _mm_setzero_ps())) & 7) == 7; }
   bool simd_box(std::uint32_t i, core::SimdSweep::Box& out) const {
     const std::uint32_t a = indices ? indices[3 * i] : 3 * i;
     const std::uint32_t b = indices ? indices[3 * i + 1] : 3 * i + 1;
     const std::uint32_t c = indices ? indices[3 * i + 2] : 3 * i + 2;
-    return simd_box(vertex_lanes(a), vertex_lanes(b), vertex_lanes(c), out);
+    const __m128 p = vertex_lanes(a), q = vertex_lanes(b), r = vertex_lanes(c);
+    out = simd_box(p, q, r);
+    return all_finite(non_finite_lanes(p, q, r));
   }
   /// Vertex v in lanes 0-2 by one 16-byte load (lane 3 is junk); v must not be the last vertex.
   __m128 wide_vertex(std::uint32_t v) const { return _mm_loadu_ps(vertices + 3 * std::size_t{v}); }
@@ -136,10 +116,6 @@ struct BoxSource {
     const bool ok = box(i, stored);
     out = Sweep::load(stored);
     return ok;
-  }
-  template <class Sweep>
-  HLBVH_HD PrimStatus prepare_box(std::uint32_t i, core::Aabb& stored, typename Sweep::Box& out) const {
-    return box_as<Sweep>(i, stored, out) ? PrimStatus::ok : PrimStatus::non_finite;
   }
 };
 

@@ -67,14 +67,13 @@ class TopBlockBuilder {
     // Step: stable partition in one pass: lefts move down in place (never past their reader),
     // rights wait in tmp; each side's centroid bounds on the way.
     const bool by_count = !split.valid;  // no useful boundary: by count, as the level pass
-    const int code_shift = 8 * split.axis;
-    const auto last_left = static_cast<std::uint32_t>(split.bin);
+    const int last_left = split.bin;
     core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t p = begin; p < end; ++p) {
       const std::uint32_t c = v_.perm[p];
       const core::Vec3 cen = v_.cluster_centroid[c];
-      const bool left = by_count ? p - begin < k / 2 : ((bin_codes_[p] >> code_shift) & 0xffu) <= last_left;
+      const bool left = by_count ? p - begin < k / 2 : core::bin_of(bin_codes_[p], split.axis) <= last_left;
       if (left) {
         v_.perm[begin + l++] = c;
       } else {
