@@ -71,9 +71,10 @@ HLBVH_HD inline int bin_index(const BinFrame& f, const Vec3& c, int axis) {
 /// bin_index along the three axes at once. On the host (SSE2) the three are computed lane-wise:
 /// the same IEEE operations, and max(q, 0) then min(q, bins - 1) before truncation clamp
 /// exactly as bin_index's two tests do (NaN to bin 0).
-HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
 #if HLBVH_SIMD_BINS
-  const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(_mm_setr_ps(c.x, c.y, c.z, 0.0f), _mm_set1_ps(0.5f)),
+/// bin_indices of a centroid in lanes 0-2 (lane 3 is ignored).
+inline void bin_indices_simd(const BinFrame& f, __m128 c, int out[3]) {
+  const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(c, _mm_set1_ps(0.5f)),
                                          _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f)),
                               _mm_setr_ps(f.inv_half.x, f.inv_half.y, f.inv_half.z, 0.0f));
   const __m128 q = _mm_mul_ps(t, _mm_set1_ps(static_cast<float>(f.bins)));
@@ -82,10 +83,27 @@ HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
   out[0] = _mm_cvtsi128_si32(i);
   out[1] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, _MM_SHUFFLE(1, 1, 1, 1)));
   out[2] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, _MM_SHUFFLE(2, 2, 2, 2)));
+}
+#endif
+
+HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
+#if HLBVH_SIMD_BINS
+  bin_indices_simd(f, _mm_setr_ps(c.x, c.y, c.z, 0.0f), out);
 #else
   for (int a = 0; a < 3; ++a) out[a] = bin_index(f, c, a);
 #endif
 }
+
+/// bin_indices of the centroid of a box in a sweep's form (core::centroid's values: lo / 2 +
+/// hi / 2), for loops that hold the box already.
+HLBVH_HD inline void bin_indices_of_box(const BinFrame& f, const ScalarSweep::Box& b, int out[3]) {
+  bin_indices(f, centroid(b), out);
+}
+#if HLBVH_SIMD_BINS
+inline void bin_indices_of_box(const BinFrame& f, const SimdSweep::Box& b, int out[3]) {
+  bin_indices_simd(f, SimdSweep::centroid_point(b).lo, out);
+}
+#endif
 
 /// A position's bins on the three axes in one word, axis a in byte a (kept for the partition).
 HLBVH_HD inline std::uint32_t pack_bins(const int bin[3]) {
@@ -97,13 +115,14 @@ HLBVH_HD inline std::uint32_t pack_bins(const int bin[3]) {
 /// The bin on `axis` of a pack_bins word.
 HLBVH_HD inline int bin_of(std::uint32_t packed, int axis) { return static_cast<int>((packed >> (8 * axis)) & 0xffu); }
 
-/// Adds an item (centroid c, box, weight) to its bin on each of the three axes; `bins` holds
-/// the axes' bins one after another, `nb` each. Returns the three bins as pack_bins does.
+/// Adds an item, binned by the centroid of its box (core::centroid's values), with its box and
+/// weight to its bin on each of the three axes; `bins` holds the axes' bins one after another,
+/// `nb` each. Returns the three bins as pack_bins does.
 template <class Sweep>
-HLBVH_HD inline std::uint32_t bin_item(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const Vec3& c,
-                                       const typename Sweep::Box& box, std::uint32_t weight) {
+HLBVH_HD inline std::uint32_t bin_box(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const typename Sweep::Box& box,
+                                      std::uint32_t weight) {
   int bin[3];
-  bin_indices(f, c, bin);
+  bin_indices_of_box(f, box, bin);
   for (int a = 0; a < 3; ++a) bins[a * nb + bin[a]].add(box, weight);
   return pack_bins(bin);
 }

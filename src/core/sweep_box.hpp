@@ -14,6 +14,7 @@
 #include "hlbvh/node.hpp"
 
 #if defined(__SSE__) && !defined(__CUDA_ARCH__)
+#include <emmintrin.h>  // _mm_load_sd, _mm_castpd_ps
 #include <xmmintrin.h>
 #define HLBVH_SIMD_SWEEP 1
 #endif
@@ -30,6 +31,8 @@ struct ScalarSweep {
   HLBVH_HD static float area(const Box& a, AreaScale s) { return half_area(a, s); }
   HLBVH_HD static Aabb aabb(const Box& a) { return a; }
   HLBVH_HD static void store(Aabb* dst, const Box& b) { *dst = b; }
+  /// A point as a box (lo = hi = p).
+  HLBVH_HD static Box point(const Vec3& p) { return {p, p}; }
   /// The box's centroid as a point box (core::centroid: lo / 2 + hi / 2).
   HLBVH_HD static Box centroid_point(const Box& b) {
     const Vec3 c = centroid(b);
@@ -77,6 +80,14 @@ struct SimdSweep {
     _mm_storeu_ps(f, b.lo);
     const __m128 z_hi = _mm_shuffle_ps(b.hi, b.hi, _MM_SHUFFLE(2, 1, 0, 0));
     _mm_storeu_ps(f + 2, _mm_move_ss(z_hi, _mm_shuffle_ps(b.lo, b.lo, _MM_SHUFFLE(2, 2, 2, 2))));
+  }
+  /// A point as a box: x, y, z and a zero in lane 3 (12 bytes read, not 16: the point may end
+  /// its array).
+  static Box point(const Vec3& p) {
+    static_assert(sizeof(Vec3) == 12, "x, y, z are three consecutive floats");
+    const __m128 xy = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(&p.x)));
+    const __m128 v = _mm_movelh_ps(xy, _mm_load_ss(&p.z));
+    return {v, v};
   }
   static Box centroid_point(const Box& b) {
     const __m128 half = _mm_set1_ps(0.5f);

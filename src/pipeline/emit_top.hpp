@@ -207,8 +207,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
         for (int i = 0; i < 3 * nb; ++i) local[i] = core::SweepBin<Sweep>::empty();
         for (std::uint32_t p = p0; p < p1; ++p) {
           const std::uint32_t c = v.perm[p];
-          codes[p] = core::bin_item(local, nb, frame, v.cluster_centroid[c], Sweep::load(v.cluster_box[c]),
-                                    v.cluster_prims[c]);
+          codes[p] = core::bin_box(local, nb, frame, Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i].bin());
       }
@@ -261,16 +260,23 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t p0 = t.begin + (j - first) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       std::uint32_t l = lb[j] - lb[first];  // lefts before this chunk within the task
-      core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
+      // Each side's centroid bounds in the backend's box form (SSE on the host).
+      typename Sweep::Box side_cb[2] = {Sweep::empty(), Sweep::empty()};
       for (std::uint32_t p = p0; p < p1; ++p) {
         const bool to_left = goes_left(codes, t, d, p);
         const std::uint32_t dst = to_left ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
         const std::uint32_t c = v.perm[p];
         tp[dst] = c;
-        cb[to_left ? 0 : 1] = core::merge(cb[to_left ? 0 : 1], v.cluster_centroid[c]);
+        const typename Sweep::Box cen = Sweep::point(v.cluster_centroid[c]);
+        if (to_left)
+          side_cb[0] = Sweep::merge(side_cb[0], cen);
+        else
+          side_cb[1] = Sweep::merge(side_cb[1], cen);
       }
-      for (int side = 0; side < 2; ++side)
-        if (!core::is_empty(cb[side])) atomic_merge(ccb + 2 * rank[ti] + side, cb[side]);
+      for (int side = 0; side < 2; ++side) {
+        const core::Aabb cb = Sweep::aabb(side_cb[side]);
+        if (!core::is_empty(cb)) atomic_merge(ccb + 2 * rank[ti] + side, cb);
+      }
     }, 1);
     be.for_each(total_chunks, [=] HLBVH_LAMBDA(std::uint32_t j) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);

@@ -48,8 +48,7 @@ class TopBlockBuilder {
     for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
     auto bin_one = [&](SweepBin* set, std::uint32_t p) {
       const std::uint32_t c = v_.perm[p];
-      bin_codes_[p] = core::bin_item(set, nb, frame, v_.cluster_centroid[c], Sweep::load(v_.cluster_box[c]),
-                                     v_.cluster_prims[c]);
+      bin_codes_[p] = core::bin_box(set, nb, frame, Sweep::load(v_.cluster_box[c]), v_.cluster_prims[c]);
     };
     std::uint32_t p = begin;
     for (; p + 1 < end; p += 2) {
@@ -68,19 +67,23 @@ class TopBlockBuilder {
     // rights wait in tmp; each side's centroid bounds on the way.
     const bool by_count = !split.valid;  // no useful boundary: by count, as the level pass
     const int last_left = split.bin;
-    core::Aabb cb[2] = {core::empty_box(), core::empty_box()};
+    // The sides' centroid bounds stay in registers in the sweep's box form (min/max: the
+    // values core::merge gives).
+    typename Sweep::Box side_cb[2] = {Sweep::empty(), Sweep::empty()};
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t p = begin; p < end; ++p) {
       const std::uint32_t c = v_.perm[p];
-      const core::Vec3 cen = v_.cluster_centroid[c];
+      const typename Sweep::Box cen = Sweep::point(v_.cluster_centroid[c]);
       const bool left = by_count ? p - begin < k / 2 : core::bin_of(bin_codes_[p], split.axis) <= last_left;
       if (left) {
         v_.perm[begin + l++] = c;
+        side_cb[0] = Sweep::merge(side_cb[0], cen);
       } else {
         tmp_[begin + r++] = c;
+        side_cb[1] = Sweep::merge(side_cb[1], cen);
       }
-      cb[left ? 0 : 1] = core::merge(cb[left ? 0 : 1], cen);
     }
+    const core::Aabb cb[2] = {Sweep::aabb(side_cb[0]), Sweep::aabb(side_cb[1])};
     const std::uint32_t nleft = l;
     for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + nleft + j] = tmp_[begin + j];
 
