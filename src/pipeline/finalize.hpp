@@ -47,10 +47,11 @@ struct LayoutView {
 
   /// The primitive order of sorted slots [first, first + count), from output slot `offset`.
   HLBVH_HD void write_prims(std::uint32_t first, std::uint32_t count, std::uint32_t offset) const {
-    for (std::uint32_t k = 0; k < count; ++k) {
-      const std::uint32_t c = sorted[first + k];
-      prims[offset + k] = orig ? orig[c] : c;
+    if (!orig) {  // nothing excluded: compact and input indices agree (a copy the compiler widens)
+      for (std::uint32_t k = 0; k < count; ++k) prims[offset + k] = sorted[first + k];
+      return;
     }
+    for (std::uint32_t k = 0; k < count; ++k) prims[offset + k] = orig[sorted[first + k]];
   }
 
   /// Gives a child its place. Leaves are written at once, primitives included; blocks after the
@@ -207,7 +208,16 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
     std::uint32_t roots[kChunk];
     std::uint32_t nr = 0;
     const std::uint32_t end = std::min(ids, (c + 1) * kChunk);
-    for (std::uint32_t id = c * kChunk; id < end; ++id)
+    std::uint32_t id = c * kChunk;
+#if HLBVH_SIMD_REBASE
+    // Sixteen flags at a time: most ids are not block roots.
+    for (; id + 16 <= end; id += 16) {
+      const __m128i flags = _mm_loadu_si128(reinterpret_cast<const __m128i*>(parallel + id));
+      auto mask = static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(flags, _mm_set1_epi8(kBlockRoot))));
+      for (; mask != 0; mask &= mask - 1) roots[nr++] = id + static_cast<std::uint32_t>(__builtin_ctz(mask));
+    }
+#endif
+    for (; id < end; ++id)
       if (parallel[id] == kBlockRoot) roots[nr++] = id;
     for (std::uint32_t k = 0; k < nr; ++k) {
       if (k + 2 * kAhead < nr) {
