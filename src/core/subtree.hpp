@@ -28,17 +28,30 @@ HLBVH_HD inline Subtree leaf_subtree(std::uint32_t count, float area, const Cost
   return {m.intersection * static_cast<float>(count) * area, count, 1u, first};
 }
 
-/// Combines two children under a node of the given area. Sets `collapsed` when the node is
-/// better as one leaf.
-HLBVH_HD inline Subtree combine(const Subtree& l, const Subtree& r, float area, const CostModel& m,
-                                bool& collapsed) {
+/// Combines two children under a node of the given area, the union's first slot given. Sets
+/// `collapsed` when the node is better as one leaf.
+HLBVH_HD inline Subtree combine_from(const Subtree& l, const Subtree& r, std::uint32_t first, float area,
+                                     const CostModel& m, bool& collapsed) {
   const std::uint32_t prims = l.prims + r.prims;
-  const std::uint32_t first = (l.first != kNotContiguous && r.first == l.first + l.prims) ? l.first : kNotContiguous;
   const float split_cost = m.traversal * area + l.cost + r.cost;
   const float leaf_cost = m.intersection * static_cast<float>(prims) * area;
   collapsed = prims <= m.max_leaf_size && leaf_cost <= split_cost;
   if (collapsed) return {leaf_cost, prims, 1u, first};
   return {split_cost, prims, 1u + l.size + r.size, first};
+}
+
+/// combine_from with the union's first slot: l's when r continues l's range, else none.
+HLBVH_HD inline Subtree combine(const Subtree& l, const Subtree& r, float area, const CostModel& m,
+                                bool& collapsed) {
+  const std::uint32_t first = (l.first != kNotContiguous && r.first == l.first + l.prims) ? l.first : kNotContiguous;
+  return combine_from(l, r, first, area, m, collapsed);
+}
+
+/// combine() for two subtrees over adjacent sorted ranges, r starting where l ends (every pair a
+/// bottom block joins): the union is contiguous from l.first, so no test is needed.
+HLBVH_HD inline Subtree combine_adjacent(const Subtree& l, const Subtree& r, float area, const CostModel& m,
+                                         bool& collapsed) {
+  return combine_from(l, r, l.first, area, m, collapsed);
 }
 
 }  // namespace hlbvh::core

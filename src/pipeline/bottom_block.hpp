@@ -140,7 +140,7 @@ class BlockBuilder {
   Part join(const Part& l, const Part& r) {
     const Sweep::Box box = Sweep::merge(l.box, r.box);
     bool collapsed = false;
-    const core::Subtree sub = core::combine(l.sub, r.sub, Sweep::area(box, tv_.scale), tv_.cost, collapsed);
+    const core::Subtree sub = core::combine_adjacent(l.sub, r.sub, Sweep::area(box, tv_.scale), tv_.cost, collapsed);
     if (collapsed) {
       cursor_ = r.pos + r.sub.size - 1;
       write(cursor_, box, l.sub.first - first_, kLeafFlag | sub.prims);
