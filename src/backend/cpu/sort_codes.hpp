@@ -145,17 +145,23 @@ void sort_runs(const detail::RunSort& run_sort, std::uint32_t b, std::uint32_t b
                bool run_starts_at_b, int low_bits, LongRuns& long_runs) {
   const detail::RunSort rs = run_sort;  // a local copy: the output stores cannot alias it
   const std::uint64_t* h = rs.high;
-  auto same_high = [h](std::uint32_t i, std::uint32_t j) { return (h[i] >> 32) == (h[j] >> 32); };
+  auto high_of = [h](std::uint32_t i) { return h[i] >> 32; };
   std::vector<std::uint64_t> scratch;  // for runs too long for the stack (rare)
   if (!run_starts_at_b)
-    while (b < block_end && b > 0 && same_high(b, b - 1)) ++b;  // the first run that starts here
+    while (b < block_end && b > 0 && high_of(b) == high_of(b - 1)) ++b;  // the first run that starts here
   while (b < block_end) {
+    // A single item (the common case), or any item when no low bits are to be sorted: as it is.
+    const std::uint64_t hb = high_of(b);
     std::uint32_t e = b + 1;
-    while (e < limit && same_high(e, b)) ++e;
+    if (low_bits == 0 || e >= limit || high_of(e) != hb) {
+      rs.emit(b, 0, 0);
+      b = e;
+      continue;
+    }
+    ++e;
+    while (e < limit && high_of(e) == hb) ++e;
     const std::uint32_t m = e - b;
-    if (m == 1 || low_bits == 0) {
-      for (std::uint32_t k = 0; k < m; ++k) rs.emit(b, k, k);
-    } else if (m == 2) {
+    if (m == 2) {
       rs.pair(b);
     } else if (m <= detail::kStackRun) {
       std::uint64_t items[detail::kStackRun], spare[detail::kStackRun];
