@@ -176,6 +176,28 @@ TEST(BackendScan, ExclusiveScanMatchesSerial) {
   }
 }
 
+TEST(BackendSelect, SelectIndicesMatchesSerialCompaction) {
+  cpu::Backend be;
+  std::mt19937 rng(8);
+  // Sizes around the compaction's blocks of 2^14 (one, two and many blocks), and densities from
+  // none to all selected.
+  for (std::uint32_t n : {0u, 1u, 1000u, 16384u, 32769u, 49153u, 300001u}) {
+    for (std::uint32_t per_mille : {0u, 3u, 500u, 1000u}) {
+      std::vector<std::uint8_t> flag(n);
+      for (auto& f : flag) f = rng() % 1000 < per_mille ? 1 : 0;
+      std::vector<std::uint32_t> expected;
+      for (std::uint32_t i = 0; i < n; ++i)
+        if (flag[i]) expected.push_back(i);
+      std::vector<std::uint32_t> got(n + 1, 0xdeadbeefu);
+      const std::uint8_t* fp = flag.data();
+      const std::uint32_t count = be.select_indices(n, [=](std::uint32_t i) { return fp[i] != 0; }, got.data());
+      ASSERT_EQ(count, expected.size()) << "n=" << n << " per mille " << per_mille;
+      ASSERT_TRUE(std::equal(expected.begin(), expected.end(), got.begin())) << "n=" << n << " per mille " << per_mille;
+      EXPECT_EQ(got[count], 0xdeadbeefu) << "wrote past the selected indices";
+    }
+  }
+}
+
 TEST(BackendReduce, MinMaxAndSumMatchSerial) {
   cpu::Backend be;
   std::mt19937 rng(6);

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -115,6 +116,35 @@ class Backend {
           return sum;
         },
         [](std::uint32_t a, std::uint32_t b) { return a + b; });
+  }
+
+  /// Stream compaction of indices: writes every i in [0, n) with pred(i), in increasing order,
+  /// to out and returns how many there are (out has room for them all). Two passes over fixed
+  /// blocks, counting then writing from each block's offset, so no flag or rank array is made.
+  template <class Pred>
+  std::uint32_t select_indices(std::uint32_t n, Pred pred, std::uint32_t* out) {
+    constexpr std::uint32_t kBlock = 1u << 14;
+    const std::uint32_t blocks = (n + kBlock - 1) / kBlock;
+    auto write = [&](std::uint32_t b, std::uint32_t e, std::uint32_t at) {
+      Pred local = pred;  // a local copy: see above
+      for (std::uint32_t i = b; i < e; ++i)
+        if (local(i)) out[at++] = i;
+      return at;
+    };
+    if (blocks <= 2) return write(0, n, 0);
+    std::vector<std::uint32_t> offset(blocks + 1, 0u);
+    tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
+      Pred local = pred;
+      std::uint32_t c = 0;
+      const std::uint32_t e = std::min(n, (blk + 1) * kBlock);
+      for (std::uint32_t i = blk * kBlock; i < e; ++i) c += local(i) ? 1u : 0u;
+      offset[blk + 1] = c;
+    });
+    for (std::uint32_t blk = 0; blk < blocks; ++blk) offset[blk + 1] += offset[blk];
+    tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
+      write(blk * kBlock, std::min(n, (blk + 1) * kBlock), offset[blk]);
+    });
+    return offset[blocks];
   }
 
   /// Sorts `codes` stably by their bits below end_bit: `codes` then holds the sorted codes (it

@@ -222,6 +222,22 @@ __global__ void __launch_bounds__(kBlock) push_queue(std::uint32_t n, F f, Task*
   }
 }
 
+/// select_indices' passes: a flag per index, then each selected index at its rank.
+template <class Pred>
+struct FlagSelected {
+  Pred pred;
+  std::uint32_t* flags;
+  __device__ void operator()(std::uint32_t i) const { flags[i] = pred(i) ? 1u : 0u; }
+};
+struct PlaceSelected {
+  const std::uint32_t* flags;
+  const std::uint32_t* rank;
+  std::uint32_t* out;
+  __device__ void operator()(std::uint32_t i) const {
+    if (flags[i]) out[rank[i]] = i;
+  }
+};
+
 }  // namespace kernels
 
 // ---------------------------------------------------------------------------------------------
@@ -304,6 +320,20 @@ class Backend {
     kernels::scan_total<<<1, 1, 0, stream_>>>(in + (n - 1), out + (n - 1), total);
     check_launch("scan_total");
     return read(total);
+  }
+
+  /// Stream compaction of indices: every i in [0, n) with pred(i), in increasing order, to out;
+  /// returns how many (out has room for them all). The seed's compaction: flags, a scan, a
+  /// scatter.
+  template <class Pred>
+  std::uint32_t select_indices(std::uint32_t n, Pred pred, std::uint32_t* out) {
+    if (n == 0) return 0;
+    auto flags = alloc<std::uint32_t>(n);
+    auto rank = alloc<std::uint32_t>(n);
+    for_each(n, kernels::FlagSelected<Pred>{pred, flags.data()});
+    const std::uint32_t count = exclusive_scan(flags.data(), rank.data(), n);
+    for_each(n, kernels::PlaceSelected{flags.data(), rank.data(), out});
+    return count;
   }
 
   /// Sorts `codes` stably by their bits below end_bit (LSD radix sort): `codes` then holds the
