@@ -81,9 +81,10 @@ ByteModel pipeline_bytes(std::size_t triangles, std::size_t vertices, std::size_
   const double sort_bytes = morton_bits > 32 ? n * (8 + 8 + 16 + 8 + 12)
                                              : n * (4 + 8) + passes * n * 16 + (passes - 1) * n * 8;
   term("sort", sort_bytes + n * (4 + 24 + 24));
-  // clusters: head flags (read codes, write 4 B), scan of the flags (read 4, write 4 B ranks),
-  // compaction (read flags), the collision statistic (read codes).
-  term("clusters", n * (key + 4 + 4 + 4 + 4 + key));
+  // clusters, as the CPU does it: one reduction over the codes (heads and the collision
+  // statistic), then the compaction's counting and writing passes over the codes (no flag or
+  // rank arrays), each cluster's first slot written.
+  term("clusters", n * (3 * key) + c * 4);
   // emit_bottom + bounds_bottom, one term because small subtrees are finished (boxes included)
   // inside emit_bottom: every one of the n - 1 bottom inner nodes is written once with its two
   // 4 B child references, its 24 B box and its 12 B SAH subtree record; the splits read the codes
