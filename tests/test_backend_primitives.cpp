@@ -87,6 +87,31 @@ TEST(BackendSort, WideKeysWithLongRunsOfEqualHighBitsMatchStableSort) {
   }
 }
 
+// 64-bit keys with at most 32 bits in use have no low bits for phase 2: a run of equal keys too
+// long for one thread (sorted in parallel blocks, one starting inside the run) must still come
+// out whole and in phase 1's order. The bits above the ones in use are carried.
+TEST(BackendSort, WideKeysWithNoLowBitsKeepLongRunsWhole) {
+  std::mt19937_64 rng(13);
+  const std::uint32_t n = 300001;
+  std::vector<std::uint64_t> keys(n);
+  for (auto& k : keys) {
+    const std::uint64_t carried = rng() << 40;
+    k = carried | (rng() % 3 == 0 ? 0x1234abcdull : rng() & 0xffffffffull);  // ~100K equal keys
+  }
+  const std::uint64_t used = 0xffffffffull;
+  std::vector<std::uint32_t> expected(n);
+  std::iota(expected.begin(), expected.end(), 0u);
+  std::stable_sort(expected.begin(), expected.end(),
+                   [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
+  std::vector<std::uint64_t> sorted;
+  std::vector<std::uint32_t> order;
+  sort_with_backend(keys, 32, sorted, order);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    ASSERT_EQ(order[i], expected[i]) << "at " << i;
+    ASSERT_EQ(sorted[i], keys[expected[i]]);
+  }
+}
+
 // Wide keys go through one pass over their top 11 bits in use, then buckets in cache; skewed
 // keys make buckets too long for that (partitioned again by the next bits), one whose high bits
 // are all equal (a single run, sorted by its low bits in parallel), and ordinary ones.

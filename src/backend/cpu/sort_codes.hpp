@@ -146,14 +146,18 @@ void sort_runs(const detail::RunSort& run_sort, std::uint32_t b, std::uint32_t b
   const detail::RunSort rs = run_sort;  // a local copy: the output stores cannot alias it
   const std::uint64_t* h = rs.high;
   auto high_of = [h](std::uint32_t i) { return h[i] >> 32; };
+  if (low_bits == 0) {  // nothing to sort runs by: every item stays where phase 1 put it
+    for (; b < block_end; ++b) rs.emit(b, 0, 0);
+    return;
+  }
   std::vector<std::uint64_t> scratch;  // for runs too long for the stack (rare)
   if (!run_starts_at_b)
     while (b < block_end && b > 0 && high_of(b) == high_of(b - 1)) ++b;  // the first run that starts here
   while (b < block_end) {
-    // A single item (the common case), or any item when no low bits are to be sorted: as it is.
+    // A single item of its high bits (the common case): as it is.
     const std::uint64_t hb = high_of(b);
     std::uint32_t e = b + 1;
-    if (low_bits == 0 || e >= limit || high_of(e) != hb) {
+    if (e >= limit || high_of(e) != hb) {
       rs.emit(b, 0, 0);
       b = e;
       continue;
