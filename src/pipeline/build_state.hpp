@@ -78,8 +78,7 @@ struct BuildState {
 
   // finalize
   std::uint32_t root = 0;
-  Buf<std::uint32_t> node_dfs;
-  Buf<std::uint32_t> node_offset;
+  Buf<NodePlace> node_place;
   Buf<Node> out_nodes;
   Buf<std::uint32_t> out_prims;
   /// Where finalize writes instead of out_nodes / out_prims, when set: memory the caller owns

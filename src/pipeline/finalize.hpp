@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <tuple>
 
 #include "hlbvh/node.hpp"
@@ -21,13 +22,12 @@
 
 namespace hlbvh::pipeline {
 
-/// node_dfs of a node inside a collapsed subtree whose root wrote everything.
+/// The place's dfs of a node inside a collapsed subtree whose root wrote everything.
 inline constexpr std::uint32_t kSkip = 0xfffffffeu;
 
 struct LayoutView {
   TreeView tree;
-  std::uint32_t* node_dfs;       // output index, kInvalid inside a collapsed subtree
-  std::uint32_t* node_offset;    // first slot in prim_order
+  NodePlace* place;              // dfs: kInvalid inside a collapsed subtree
   Node* out;
   std::uint32_t* prims;
   const std::uint32_t* sorted;   // compact primitive of each sorted slot
@@ -58,8 +58,7 @@ struct LayoutView {
   /// walk (copy_blocks).
   HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
     if (!core::is_leaf_ref(ref)) {
-      node_dfs[ref] = dfs;
-      node_offset[ref] = offset;
+      place[ref] = {dfs, offset};
       return;
     }
     const std::uint32_t first = core::ref_index(ref);
@@ -71,7 +70,7 @@ struct LayoutView {
   /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there
   /// (a block root so marked is not copied).
   HLBVH_HD void skip(std::uint32_t ref) const {
-    if (!core::is_leaf_ref(ref)) node_dfs[ref] = kSkip;
+    if (!core::is_leaf_ref(ref)) place[ref].dfs = kSkip;
   }
 
   /// Writes an inner node (as a leaf if collapsed) and places its children. Returns false when
@@ -79,7 +78,8 @@ struct LayoutView {
   /// at once, so its inside (most of the nodes the emission made) is never walked.
   HLBVH_HD bool visit(std::uint32_t id) const {
     if (parallel[id] == kBlockRoot) return false;  // copied whole after the walk
-    const std::uint32_t dfs = node_dfs[id], offset = node_offset[id];
+    const NodePlace pl = place[id];
+    const std::uint32_t dfs = pl.dfs, offset = pl.offset;
     const std::uint32_t l = tree.children[2 * id], r = tree.children[2 * id + 1];
     if (dfs == kSkip) {
       skip(l);
@@ -130,6 +130,10 @@ struct LayoutView {
     const __m128i link_lanes = _mm_setr_epi32(0, 0, -1, -1);
     const auto* in = reinterpret_cast<const __m128i*>(src);
     auto* to = reinterpret_cast<__m128i*>(dst);
+    // The build never reads these lines again: streaming stores spare the read of each
+    // destination line that a plain store would first make (copy_blocks fences them). They need
+    // 16-byte alignment, which the pooled output has (nodes are 32 bytes).
+    const bool stream = (reinterpret_cast<std::uintptr_t>(dst) & 15) == 0;
     for (std::uint32_t j = 0; j < count; ++j) {
       const __m128i first = _mm_loadu_si128(in + 2 * j);
       const __m128i second = _mm_loadu_si128(in + 2 * j + 1);
@@ -137,8 +141,14 @@ struct LayoutView {
       const __m128i as_leaf = _mm_add_epi32(second, offset_v);
       const __m128i as_inner = _mm_sub_epi32(shift_v, second);
       const __m128i links = _mm_or_si128(_mm_and_si128(leaf, as_leaf), _mm_andnot_si128(leaf, as_inner));
-      _mm_storeu_si128(to + 2 * j, first);
-      _mm_storeu_si128(to + 2 * j + 1, _mm_or_si128(_mm_and_si128(link_lanes, links), _mm_andnot_si128(link_lanes, second)));
+      const __m128i rebased = _mm_or_si128(_mm_and_si128(link_lanes, links), _mm_andnot_si128(link_lanes, second));
+      if (stream) {
+        _mm_stream_si128(to + 2 * j, first);
+        _mm_stream_si128(to + 2 * j + 1, rebased);
+      } else {
+        _mm_storeu_si128(to + 2 * j, first);
+        _mm_storeu_si128(to + 2 * j + 1, rebased);
+      }
     }
 #else
     for (std::uint32_t j = 0; j < count; ++j) {
@@ -186,23 +196,21 @@ constexpr int serial_walk_stack() {
 
 /// Copies every block to the place the walk gave its root, in the order the blocks lie in the
 /// scratch nodes, a chunk of node ids at a time: the chunk's block roots are listed first, so
-/// that each block's record, source and destination are fetched a few blocks ahead (a block is
-/// a handful of cache lines, and its record and lines are otherwise dependent misses). Host
-/// only: the backends that make blocks are CPU ones.
+/// that each block's record and source are fetched a few blocks ahead (a block is a handful of
+/// cache lines, and its record and lines are otherwise dependent misses); the destination takes
+/// streaming stores. Host only: the backends that make blocks are CPU ones.
 template <class B>
 void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
   constexpr std::uint32_t kChunk = 4096;
   constexpr std::uint32_t kAhead = 4;  // blocks between a prefetch and the copy
   const std::uint32_t ids = lv.tree.top_base;  // bottom node ids are [0, top_base)
   auto prefetch_block = [&lv](std::uint32_t id) {
-    const std::uint32_t dfs = lv.node_dfs[id];
+    const std::uint32_t dfs = lv.place[id].dfs;
     if (dfs == kSkip || dfs == core::kInvalid) return;
     const core::Subtree sub = lv.tree.node_sub[id];
     const Node* src = lv.blocks + (block_end(sub.first, sub.prims) - sub.size);
-    for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) {  // 2 nodes a line
-      __builtin_prefetch(src + j);
-      __builtin_prefetch(lv.out + dfs + j, 1);
-    }
+    // 2 nodes a line; the destination is written by streaming stores, which need no fetch.
+    for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) __builtin_prefetch(src + j);
   };
   be.for_each((ids + kChunk - 1) / kChunk, [=](std::uint32_t c) {
     std::uint32_t roots[kChunk];
@@ -222,13 +230,15 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
     for (std::uint32_t k = 0; k < nr; ++k) {
       if (k + 2 * kAhead < nr) {
         __builtin_prefetch(lv.tree.node_sub + roots[k + 2 * kAhead]);
-        __builtin_prefetch(lv.node_dfs + roots[k + 2 * kAhead]);
-        __builtin_prefetch(lv.node_offset + roots[k + 2 * kAhead]);
+        __builtin_prefetch(lv.place + roots[k + 2 * kAhead]);
       }
       if (k + kAhead < nr) prefetch_block(roots[k + kAhead]);
-      const std::uint32_t dfs = lv.node_dfs[roots[k]];
-      if (dfs != kSkip) lv.copy_block(roots[k], dfs, lv.node_offset[roots[k]]);
+      const NodePlace pl = lv.place[roots[k]];
+      if (pl.dfs != kSkip) lv.copy_block(roots[k], pl.dfs, pl.offset);
     }
+#if HLBVH_SIMD_REBASE
+    _mm_sfence();  // the streaming stores are weakly ordered: visible before the task ends
+#endif
   }, 1);
 }
 
@@ -261,9 +271,8 @@ void finalize(B& be, BuildState<B, Key>& s) {
     out_nodes = s.out_nodes.data();
     out_prims = s.out_prims.data();
   }
-  s.node_dfs = be.template alloc<std::uint32_t>(s.node_capacity);
-  s.node_offset = be.template alloc<std::uint32_t>(s.node_capacity);
-  const LayoutView lv{tree_view(s), s.node_dfs.data(), s.node_offset.data(), out_nodes,
+  s.node_place = be.template alloc<NodePlace>(s.node_capacity);
+  const LayoutView lv{tree_view(s), s.node_place.data(), out_nodes,
                       out_prims, s.sorted.data(), s.orig.data(), s.parallel.data(), s.blocks.data()};
 
   // Step: the root is output node 0 and starts at slot 0; if one thread built it, that thread's

@@ -16,6 +16,13 @@ inline constexpr std::uint8_t kSerialNode = 0;
 inline constexpr std::uint8_t kLevelNode = 1;
 inline constexpr std::uint8_t kBlockRoot = 2;
 
+/// Where finalize puts an inner node: its output index and its first slot in prim_order, in
+/// one record so that a node's place costs one cache line to write and one to read.
+struct NodePlace {
+  std::uint32_t dfs;
+  std::uint32_t offset;
+};
+
 struct ChildInfo {
   core::Aabb box;
   core::Subtree sub;
