@@ -441,5 +441,43 @@ TEST(Stages, TopLevelMatchesSerialSah) {
   }
 }
 
+// Finalize's block copy rebases links and first slots the same way whether its destination
+// takes streaming stores (16-byte aligned, as the pooled output is) or plain ones.
+TEST(Stages, BlockNodesRebaseTheSameAtAnyAlignment) {
+  std::mt19937 rng(7);
+  std::vector<Node> src(37);
+  for (std::size_t j = 0; j < src.size(); ++j) {
+    Node& nd = src[j];
+    for (int a = 0; a < 3; ++a) {
+      nd.lo[a] = static_cast<float>(rng() % 1000) * 0.25f;
+      nd.hi[a] = nd.lo[a] + static_cast<float>(rng() % 100);
+    }
+    if (rng() % 2 == 0) {
+      nd.a = rng() % 64;                      // first slot, relative to the block's
+      nd.b = kLeafFlag | (1 + rng() % 8);
+    } else {
+      nd.a = 1 + rng() % 40;                  // distances below the block's end
+      nd.b = 1 + rng() % 40;
+    }
+  }
+  const std::uint32_t shift = 1000, offset = 500;
+  std::vector<Node> want = src;
+  for (Node& nd : want) {
+    if (is_leaf(nd)) {
+      nd.a += offset;
+    } else {
+      nd.a = shift - nd.a;
+      nd.b = shift - nd.b;
+    }
+  }
+  // One 64-byte aligned buffer, written at offsets 0 (aligned) and 4 bytes (not 16-aligned).
+  alignas(64) unsigned char raw[sizeof(Node) * 38 + 64];
+  for (std::size_t skew : {std::size_t{0}, std::size_t{4}}) {
+    auto* dst = reinterpret_cast<Node*>(raw + skew);
+    pipeline::LayoutView::rebase_block_nodes(src.data(), dst, static_cast<std::uint32_t>(src.size()), shift, offset);
+    ASSERT_EQ(0, std::memcmp(dst, want.data(), sizeof(Node) * want.size())) << "skew " << skew;
+  }
+}
+
 }  // namespace
 }  // namespace hlbvh
