@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <numeric>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <tbb/task_arena.h>
@@ -27,6 +28,24 @@ void sort_with_backend(const std::vector<Key>& keys, int bits, std::vector<Key>&
   order.assign(ids.data(), ids.data() + n);
 }
 
+/// Sorts `keys` with the backend over `bits` and checks the result against std::stable_sort of
+/// the indices by the bits in use (the bits above are carried): the same order, the same codes.
+template <class Key>
+void expect_stable_sort(const std::vector<Key>& keys, int bits, const std::string& what) {
+  const Key used = bits >= static_cast<int>(8 * sizeof(Key)) ? ~Key{0} : (Key{1} << bits) - 1;
+  const auto n = static_cast<std::uint32_t>(keys.size());
+  std::vector<std::uint32_t> expected(n);
+  std::iota(expected.begin(), expected.end(), 0u);
+  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
+  std::vector<Key> sorted;
+  std::vector<std::uint32_t> order;
+  sort_with_backend(keys, bits, sorted, order);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    ASSERT_EQ(order[i], expected[i]) << what << " at " << i;
+    ASSERT_EQ(sorted[i], keys[expected[i]]) << what << " at " << i;
+  }
+}
+
 // Keys have `random_bits` random low bits and the fixed `high` bits above; sorted over `bits`.
 template <class Key>
 void check_sort(std::uint32_t n, int bits, std::uint32_t seed, int random_bits = -1, Key high = 0) {
@@ -38,17 +57,7 @@ void check_sort(std::uint32_t n, int bits, std::uint32_t seed, int random_bits =
   for (auto& k : keys) k = (static_cast<Key>(rng()) & mask) | constant_mask;
   // Many duplicates too: stability is visible only with equal keys.
   for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
-  std::vector<std::uint32_t> vals;
-  std::vector<std::uint32_t> expected(n);
-  std::iota(expected.begin(), expected.end(), 0u);
-  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return keys[a] < keys[b]; });
-
-  std::vector<Key> sorted_keys;
-  sort_with_backend(keys, bits, sorted_keys, vals);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    ASSERT_EQ(vals[i], expected[i]) << "n=" << n << " bits=" << bits << " at " << i;
-    ASSERT_EQ(sorted_keys[i], keys[expected[i]]);
-  }
+  expect_stable_sort(keys, bits, "n=" + std::to_string(n) + " bits=" + std::to_string(bits));
 }
 
 TEST(BackendSort, ThirtyBitKeysMatchStableSort) {
@@ -72,18 +81,7 @@ TEST(BackendSort, WideKeysWithLongRunsOfEqualHighBitsMatchStableSort) {
     }
     for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
     keys[n / 2] |= 1ull << 63;  // above the bits in use: carried, not sorted on
-    const std::uint64_t used = (1ull << 63) - 1;
-    std::vector<std::uint32_t> expected(n);
-    std::iota(expected.begin(), expected.end(), 0u);
-    std::stable_sort(expected.begin(), expected.end(),
-                     [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
-    std::vector<std::uint64_t> sorted_keys;
-    std::vector<std::uint32_t> vals;
-    sort_with_backend(keys, 63, sorted_keys, vals);
-    for (std::uint32_t i = 0; i < n; ++i) {
-      ASSERT_EQ(vals[i], expected[i]) << "cells=" << cells << " at " << i;
-      ASSERT_EQ(sorted_keys[i], keys[expected[i]]);
-    }
+    expect_stable_sort(keys, 63, "cells=" + std::to_string(cells));
   }
 }
 
@@ -98,18 +96,7 @@ TEST(BackendSort, WideKeysWithNoLowBitsKeepLongRunsWhole) {
     const std::uint64_t carried = rng() << 40;
     k = carried | (rng() % 3 == 0 ? 0x1234abcdull : rng() & 0xffffffffull);  // ~100K equal keys
   }
-  const std::uint64_t used = 0xffffffffull;
-  std::vector<std::uint32_t> expected(n);
-  std::iota(expected.begin(), expected.end(), 0u);
-  std::stable_sort(expected.begin(), expected.end(),
-                   [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
-  std::vector<std::uint64_t> sorted;
-  std::vector<std::uint32_t> order;
-  sort_with_backend(keys, 32, sorted, order);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    ASSERT_EQ(order[i], expected[i]) << "at " << i;
-    ASSERT_EQ(sorted[i], keys[expected[i]]);
-  }
+  expect_stable_sort(keys, 32, "no low bits");
 }
 
 // Wide keys go through one pass over their top 11 bits in use, then buckets in cache; skewed
@@ -131,16 +118,7 @@ TEST(BackendSort, WideKeysWithSkewedTopDigitsMatchStableSort) {
     }
   }
   for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
-  std::vector<std::uint32_t> expected(n);
-  std::iota(expected.begin(), expected.end(), 0u);
-  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return keys[a] < keys[b]; });
-  std::vector<std::uint64_t> sorted;
-  std::vector<std::uint32_t> order;
-  sort_with_backend(keys, 63, sorted, order);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    ASSERT_EQ(order[i], expected[i]) << "at " << i;
-    ASSERT_EQ(sorted[i], keys[expected[i]]);
-  }
+  expect_stable_sort(keys, 63, "skewed");
 }
 
 TEST(BackendSort, SkipsConstantDigitsAndStillSorts) {
@@ -164,17 +142,7 @@ void check_carried_bits(int bits, std::uint32_t seed) {
   std::vector<Key> keys(n);
   for (auto& k : keys) k = static_cast<Key>(rng());
   for (std::uint32_t i = 0; i < n / 4; ++i) keys[rng() % n] = keys[rng() % n];
-  const Key used = (Key{1} << bits) - 1;
-  std::vector<std::uint32_t> expected(n);
-  std::iota(expected.begin(), expected.end(), 0u);
-  std::stable_sort(expected.begin(), expected.end(), [&](auto a, auto b) { return (keys[a] & used) < (keys[b] & used); });
-  std::vector<Key> sorted;
-  std::vector<std::uint32_t> order;
-  sort_with_backend(keys, bits, sorted, order);
-  for (std::uint32_t i = 0; i < n; ++i) {
-    ASSERT_EQ(order[i], expected[i]) << "bits=" << bits << " at " << i;
-    ASSERT_EQ(sorted[i], keys[expected[i]]);
-  }
+  expect_stable_sort(keys, bits, "bits=" + std::to_string(bits));
 }
 
 TEST(BackendSort, CarriesTheBitsAboveTheOnesInUse) {

@@ -109,4 +109,20 @@ using DefaultSweep = SimdSweep;
 using DefaultSweep = ScalarSweep;
 #endif
 
+/// The bounds of the points a partition sends to each of its two sides, in `Sweep`'s box form
+/// (registers on the host; min/max, so the values core::merge gives). A branch, not an index
+/// by side: an indexed pair would live in memory.
+template <class Sweep>
+struct SideBounds {
+  typename Sweep::Box left = Sweep::empty(), right = Sweep::empty();
+  HLBVH_HD void add(bool to_left, const Vec3& p) {
+    const typename Sweep::Box b = Sweep::point(p);
+    if (to_left)
+      left = Sweep::merge(left, b);
+    else
+      right = Sweep::merge(right, b);
+  }
+  HLBVH_HD Aabb aabb(int side) const { return Sweep::aabb(side == 0 ? left : right); }
+};
+
 }  // namespace hlbvh::core

@@ -260,21 +260,16 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t p0 = t.begin + (j - first) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       std::uint32_t l = lb[j] - lb[first];  // lefts before this chunk within the task
-      // Each side's centroid bounds in the backend's box form (SSE on the host).
-      typename Sweep::Box side_cb[2] = {Sweep::empty(), Sweep::empty()};
+      core::SideBounds<Sweep> side_cb;  // each side's centroid bounds (SSE on the host)
       for (std::uint32_t p = p0; p < p1; ++p) {
         const bool to_left = goes_left(codes, t, d, p);
         const std::uint32_t dst = to_left ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
         const std::uint32_t c = v.perm[p];
         tp[dst] = c;
-        const typename Sweep::Box cen = Sweep::point(v.cluster_centroid[c]);
-        if (to_left)
-          side_cb[0] = Sweep::merge(side_cb[0], cen);
-        else
-          side_cb[1] = Sweep::merge(side_cb[1], cen);
+        side_cb.add(to_left, v.cluster_centroid[c]);
       }
       for (int side = 0; side < 2; ++side) {
-        const core::Aabb cb = Sweep::aabb(side_cb[side]);
+        const core::Aabb cb = side_cb.aabb(side);
         if (!core::is_empty(cb)) atomic_merge(ccb + 2 * rank[ti] + side, cb);
       }
     }, 1);

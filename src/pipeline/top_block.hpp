@@ -67,23 +67,18 @@ class TopBlockBuilder {
     // rights wait in tmp; each side's centroid bounds on the way.
     const bool by_count = !split.valid;  // no useful boundary: by count, as the level pass
     const int last_left = split.bin;
-    // The sides' centroid bounds stay in registers in the sweep's box form (min/max: the
-    // values core::merge gives).
-    typename Sweep::Box side_cb[2] = {Sweep::empty(), Sweep::empty()};
+    core::SideBounds<Sweep> side_cb;
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t p = begin; p < end; ++p) {
       const std::uint32_t c = v_.perm[p];
-      const typename Sweep::Box cen = Sweep::point(v_.cluster_centroid[c]);
       const bool left = by_count ? p - begin < k / 2 : core::bin_of(bin_codes_[p], split.axis) <= last_left;
-      if (left) {
+      if (left)
         v_.perm[begin + l++] = c;
-        side_cb[0] = Sweep::merge(side_cb[0], cen);
-      } else {
+      else
         tmp_[begin + r++] = c;
-        side_cb[1] = Sweep::merge(side_cb[1], cen);
-      }
+      side_cb.add(left, v_.cluster_centroid[c]);
     }
-    const core::Aabb cb[2] = {Sweep::aabb(side_cb[0]), Sweep::aabb(side_cb[1])};
+    const core::Aabb cb[2] = {side_cb.aabb(0), side_cb.aabb(1)};
     const std::uint32_t nleft = l;
     for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + nleft + j] = tmp_[begin + j];
 
