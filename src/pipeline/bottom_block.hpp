@@ -165,13 +165,13 @@ class BlockBuilder {
   std::uint32_t cursor_ = 0;  // the lowest position written (0: the end, nothing yet)
 };
 
-/// Builds a task as a block. The task's root is node split - 1 as in the breadth-first path,
-/// holding the box and subtree its parent reads; a root that is one leaf is linked as a leaf.
-/// A task that merges as a whole has node `begin` for its root (no other node of its range has
-/// an id). Out of line, one call per task: inlined into the stage's loop next to its merging
-/// twin, it measured 2M more instructions per robot build.
+/// Builds a task as a block and returns the box of its root. The task's root is node split - 1
+/// as in the breadth-first path, holding the box and subtree its parent reads; a root that is
+/// one leaf is linked as a leaf. A task that merges as a whole has node `begin` for its root
+/// (no other node of its range has an id). Out of line, one call per task: inlined into the
+/// stage's loop next to its merging twin, it measured 2M more instructions per robot build.
 template <bool kMerge, class Key>
-[[gnu::noinline]] void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
+[[gnu::noinline]] core::Aabb build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                Node* blocks, std::uint8_t* parallel, std::uint32_t* external, std::uint32_t slot,
                                std::uint32_t begin, std::uint32_t end, bool same_point) {
   using Builder = BlockBuilder<Key, kMerge>;
@@ -179,38 +179,42 @@ template <bool kMerge, class Key>
     Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
     const typename Builder::Part r = b.build_merged(begin, end);
     core::store_ref(slot, begin, tv.children, external);
-    tv.node_box[begin] = core::DefaultSweep::aabb(r.box);
+    const core::Aabb box = core::DefaultSweep::aabb(r.box);
+    tv.node_box[begin] = box;
     tv.node_sub[begin] = r.sub;
     parallel[begin] = kBlockRoot;
-    return;
+    return box;
   }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
-  if (id == core::kInvalid) return;
+  if (id == core::kInvalid) return tv.leaf_box(begin, end - begin);
   Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
   const typename Builder::Part r = b.build_task(begin, end, split, sp);
-  tv.node_box[id] = core::DefaultSweep::aabb(r.box);
+  const core::Aabb box = core::DefaultSweep::aabb(r.box);
+  tv.node_box[id] = box;
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;
+  return box;
 }
 
 /// Builds the task as a block when the backend makes blocks (kBlock > 0) and the task has at
-/// most `block_max` primitives; returns whether it did. A function rather than `if constexpr`
-/// in the stage's lambda, which nvcc's extended lambdas do not allow.
+/// most `block_max` primitives; returns whether it did, and then the root's box in `root_box`.
+/// A function rather than `if constexpr` in the stage's lambda, which nvcc's extended lambdas
+/// do not allow.
 template <std::uint32_t kBlock, class Key>
 HLBVH_HD inline bool try_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                       Node* blocks, std::uint8_t* parallel, std::uint32_t* external,
                                       std::uint32_t slot, std::uint32_t begin, std::uint32_t end, bool same_point,
-                                      std::uint32_t block_max) {
+                                      std::uint32_t block_max, core::Aabb& root_box) {
   if constexpr (kBlock == 0) {
     return false;
   } else {
     if (end - begin > block_max) return false;
     if (tv.merge_size > 0)
-      build_bottom_block<true>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
+      root_box = build_bottom_block<true>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
     else
-      build_bottom_block<false>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
+      root_box = build_bottom_block<false>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
     return true;
   }
 }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "pipeline/build_state.hpp"
+#include "pipeline/emit_bottom.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -28,19 +29,18 @@ void bottom_bounds(B& be, BuildState<B, Key>& s) {
   const TreeView tv = tree_view(s);
   update_levels_bottom_up(be, tv, s.bottom_levels.data(), s.bottom_level_offsets, true);
 
+  // Step: what the top level reads of the clusters that emit_bottom did not finish on its
+  // first level (there, task k is cluster k and its entry a node id).
   const std::uint32_t c = s.num_clusters;
-  s.cluster_box = be.template alloc<core::Aabb>(c);
-  s.cluster_prims = be.template alloc<std::uint32_t>(c);
-  s.cluster_centroid = be.template alloc<core::Vec3>(c);
+  const std::uint32_t* first_level = s.bottom_levels.data();
   core::Aabb* cbox = s.cluster_box.data();
   core::Vec3* ccen = s.cluster_centroid.data();
   std::uint32_t* cprims = s.cluster_prims.data();
   const std::uint32_t* ext = s.external.data();
   const std::uint32_t* cb = s.cluster_begin.data();
   be.for_each(c, [=] HLBVH_LAMBDA(std::uint32_t k) {
-    cbox[k] = tv.info(ext[k]).box;
-    ccen[k] = core::centroid(cbox[k]);
-    cprims[k] = cb[k + 1] - cb[k];
+    if (first_level[k] == core::kInvalid) return;
+    set_cluster(cbox, ccen, cprims, k, tv.info(ext[k]).box, cb[k + 1] - cb[k]);
   });
 }
 

@@ -40,6 +40,17 @@ void allocate_nodes(B& be, BuildState<B, Key>& s) {
   be.fill(s.parallel.data(), s.node_capacity, kSerialNode);
   s.leaf_count = be.template alloc<std::uint32_t>(n);
   s.external = be.template alloc<std::uint32_t>(c + 1);
+  s.cluster_box = be.template alloc<core::Aabb>(c);
+  s.cluster_prims = be.template alloc<std::uint32_t>(c);
+  s.cluster_centroid = be.template alloc<core::Vec3>(c);
+}
+
+/// What the top level reads of cluster `c` whose root box is `box`.
+HLBVH_HD inline void set_cluster(core::Aabb* cbox, core::Vec3* ccen, std::uint32_t* cprims, std::uint32_t c,
+                                 const core::Aabb& box, std::uint32_t prims) {
+  cbox[c] = box;
+  ccen[c] = core::centroid(box);
+  cprims[c] = prims;
 }
 
 template <class B, class Key>
@@ -73,14 +84,23 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   std::uint32_t* levels = s.bottom_levels.data();
   std::uint8_t* parallel = s.parallel.data();
   const TreeView tv = tree_view(s);
+  core::Aabb* cbox = s.cluster_box.data();
+  core::Vec3* ccen = s.cluster_centroid.data();
+  std::uint32_t* cprims = s.cluster_prims.data();
 
-  // Step: one queue launch per level until no task is left.
+  // Step: one queue launch per level until no task is left. A cluster finished on the first
+  // level (task i is cluster i there: a block, a small task or a leaf) records what the top
+  // level reads of it now, its box still in registers; bottom_bounds does the others, whose
+  // first-level entry is a node id.
   std::uint32_t count = s.num_clusters;
+  bool first_level = true;
   while (count > 0) {
     const std::uint32_t level_base = s.bottom_level_offsets.back();
     std::uint32_t* level = levels + level_base;
     const BottomTask* in = cur;
     const std::uint32_t tasks = count;
+    const bool first = first_level;
+    first_level = false;
     // A queue chunk should hold a few thousand primitives: many per chunk when tasks are tiny,
     // one task per chunk when each is a whole block.
     const std::uint32_t grain = static_cast<std::uint32_t>(
@@ -91,18 +111,25 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
+          core::Aabb root_box;
           if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
-                                       t.same_point != 0, block_max))
+                                       t.same_point != 0, block_max, root_box)) {
+            if (first) set_cluster(cbox, ccen, cprims, i, root_box, t.end - t.begin);
             return out;
+          }
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);
+            if (first) set_cluster(cbox, ccen, cprims, i, tv.info(external[i]).box, t.end - t.begin);
             return out;
           }
           bool same_point = t.same_point != 0;
           const std::uint32_t split =
               bottom_split(codes, ids, boxes, t.begin, t.end, tv.cost.max_leaf_size, same_point);
           const std::uint32_t id = make_bottom_node(tv, external, t.slot, t.begin, t.end, split);
-          if (id == core::kInvalid) return out;
+          if (id == core::kInvalid) {
+            if (first) set_cluster(cbox, ccen, cprims, i, tv.leaf_box(t.begin, t.end - t.begin), t.end - t.begin);
+            return out;
+          }
           level[i] = id;
           parallel[id] = kLevelNode;
           const std::uint32_t flag = same_point ? 1u : 0u;
