@@ -10,6 +10,7 @@
 #include <cstring>
 #include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "core/sweep_box.hpp"
@@ -102,8 +103,10 @@ TEST(PrimitiveSource, PrepareSummariesAgreeAcrossFormsWithBadTrianglesAnywhereIn
       idx[3 * 1500] = nv;
       idx[3 * 1700 + 2] = 0xffffffffu;  // no wrap to a small index on the way
     }
-    for (const bool indexed : {true, false}) {
-      // The soup's last triangle ends on the last vertex.
+    for (const auto [indexed, prefetch] : {std::pair{true, false}, std::pair{true, true}, std::pair{false, false}}) {
+      // The soup's last triangle ends on the last vertex; the prefetching loop (for scattered
+      // vertices) must find what the plain one does, up to the last triangles (nothing past
+      // the indices is read).
       const pipeline::TriangleSource src{v.data(), nv, indexed ? idx.data() : nullptr, indexed ? tris : nv / 3};
       int non_finite_chunks = 0;
       for (std::uint32_t b = 0; b < src.count; b += 64) {
@@ -111,7 +114,7 @@ TEST(PrimitiveSource, PrepareSummariesAgreeAcrossFormsWithBadTrianglesAnywhereIn
         std::vector<core::Aabb> fast_boxes(src.count), plain_boxes(src.count);
         pipeline::PrepareSummary<core::DefaultSweep::Box> fast{core::DefaultSweep::empty(), core::DefaultSweep::empty(), 0u,
                                                                core::kInvalid};
-        pipeline::summarize<core::DefaultSweep>(src, b, e, fast_boxes.data(), fast);
+        pipeline::summarize<core::DefaultSweep>(src, b, e, fast_boxes.data(), fast, prefetch);
         const auto plain = scalar_summary(src, b, e, plain_boxes.data());
         EXPECT_EQ(fast.valid, plain.valid) << "chunk at " << b;
         EXPECT_EQ(fast.first_bad, plain.first_bad) << "chunk at " << b;
@@ -128,6 +131,32 @@ TEST(PrimitiveSource, PrepareSummariesAgreeAcrossFormsWithBadTrianglesAnywhereIn
       EXPECT_GT(non_finite_chunks, 0) << "the mesh must exercise the redone chunks";
     }
   }
+}
+
+TEST(PrimitiveSource, ScatteredVerticesTellsMeshOrderFromRandomOrder) {
+  // A grid written row by row: neighbouring triangles share vertices.
+  const std::uint32_t side = 200;
+  std::vector<float> v(3 * side * side, 0.0f);
+  std::vector<std::uint32_t> grid;
+  for (std::uint32_t y = 0; y + 1 < side; ++y)
+    for (std::uint32_t x = 0; x + 1 < side; ++x) {
+      const std::uint32_t a = y * side + x;
+      for (const std::uint32_t i : {a, a + 1, a + side, a + 1, a + side + 1, a + side}) grid.push_back(i);
+    }
+  const auto tris = static_cast<std::uint32_t>(grid.size() / 3);
+  EXPECT_FALSE((pipeline::TriangleSource{v.data(), side * side, grid.data(), tris}.scattered_vertices()));
+  // The same triangles in a random order.
+  std::vector<std::uint32_t> order(tris);
+  for (std::uint32_t t = 0; t < tris; ++t) order[t] = t;
+  std::shuffle(order.begin(), order.end(), std::mt19937(5));
+  std::vector<std::uint32_t> shuffled;
+  for (const std::uint32_t t : order)
+    for (int k = 0; k < 3; ++k) shuffled.push_back(grid[3 * t + k]);
+  EXPECT_TRUE((pipeline::TriangleSource{v.data(), side * side, shuffled.data(), tris}.scattered_vertices()));
+  // A soup, one triangle and none: nothing to prefetch (and nothing read out of range).
+  EXPECT_FALSE((pipeline::TriangleSource{v.data(), side * side, nullptr, side * side / 3}.scattered_vertices()));
+  EXPECT_FALSE((pipeline::TriangleSource{v.data(), side * side, grid.data(), 1}.scattered_vertices()));
+  EXPECT_FALSE((pipeline::TriangleSource{v.data(), side * side, grid.data(), 0}.scattered_vertices()));
 }
 
 }  // namespace

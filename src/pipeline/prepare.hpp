@@ -59,12 +59,20 @@ HLBVH_HD inline void summarize_range(const Src& src, std::uint32_t b, std::uint3
 }
 
 #if HLBVH_SIMD_SWEEP
+/// How many triangles ahead the host's loop prefetches the vertices of a mesh whose vertices
+/// are scattered (TriangleSource::scattered_vertices).
+inline constexpr std::uint32_t kVertexPrefetchAhead = 16;
+
 /// The host's form for triangles, which dominates the pass: a loop that assumes every vertex
 /// finite and every index in range, keeping the bounds in registers and a sum of p - p over the
 /// vertices (NaN once any coordinate is not finite); the chunk is redone by summarize_range when
 /// that sum is NaN, and summarize_range takes over at a triangle whose largest index is the last
 /// vertex (the 16-byte loads need one more) or out of range. The same boxes and bounds.
-template <bool kIndexed>
+/// `kAhead` > 0: the vertices of the triangle kAhead on are prefetched, so that their misses
+/// overlap (an index past the input is not read; a prefetch of any address is harmless). It
+/// pays where vertices are scattered (robot prepare 1.40 -> 0.93 ms at 2 threads) and costs
+/// where they follow the triangles (cocoa 1.77 -> 2.02 ms), hence the choice per mesh.
+template <bool kIndexed, std::uint32_t kAhead>
 inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
                                 PrepareSummary<core::SimdSweep::Box>& r) {
   using Sweep = core::SimdSweep;
@@ -73,8 +81,14 @@ inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std:
   // From this index on a triangle leaves the loop: the last vertex (no 16-byte load) or out of
   // range (an index may be anything, 2^32 - 1 included, so no "+ 1" on it).
   const std::uint32_t last = src.num_vertices == 0 ? 0u : src.num_vertices - 1;
+  const std::uint32_t ahead_end = src.count > kAhead ? src.count - kAhead : 0u;
   std::uint32_t i = b;
   for (; i < e; ++i) {
+    if (kAhead > 0 && i < ahead_end) {
+      const std::uint32_t* f = src.indices + 3 * (i + kAhead);
+      for (int k = 0; k < 3; ++k)
+        _mm_prefetch(reinterpret_cast<const char*>(src.vertices + 3 * std::size_t{f[k]}), _MM_HINT_T0);
+    }
     const std::uint32_t v0 = kIndexed ? src.indices[3 * i] : 3 * i;
     const std::uint32_t v1 = kIndexed ? src.indices[3 * i + 1] : 3 * i + 1;
     const std::uint32_t v2 = kIndexed ? src.indices[3 * i + 2] : 3 * i + 2;
@@ -98,20 +112,36 @@ inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std:
 }
 #endif
 
-/// Adds primitives [b, e) to `r`: the host's triangle loop where it applies.
+/// Adds primitives [b, e) to `r`: the host's triangle loop where it applies, prefetching
+/// vertices when `scattered`.
 template <class Sweep, class Src>
 HLBVH_HD inline void summarize(const Src& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
-                               PrepareSummary<typename Sweep::Box>& r) {
+                               PrepareSummary<typename Sweep::Box>& r, bool scattered) {
 #if HLBVH_SIMD_SWEEP
   if constexpr (std::is_same_v<Sweep, core::SimdSweep> && std::is_same_v<Src, TriangleSource>) {
-    if (src.indices)
-      summarize_triangles<true>(src, b, e, boxes, r);
+    if (!src.indices)
+      summarize_triangles<false, 0>(src, b, e, boxes, r);
+    else if (scattered)
+      summarize_triangles<true, kVertexPrefetchAhead>(src, b, e, boxes, r);
     else
-      summarize_triangles<false>(src, b, e, boxes, r);
+      summarize_triangles<true, 0>(src, b, e, boxes, r);
     return;
   }
 #endif
+  (void)scattered;
   summarize_range<Sweep>(src, b, e, boxes, r);
+}
+
+/// Whether the host loop should prefetch the source's vertices (any other source or backend:
+/// no). Host memory only.
+template <class Sweep, class Src>
+bool prefetch_vertices(const Src& src) {
+#if HLBVH_SIMD_SWEEP
+  if constexpr (std::is_same_v<Sweep, core::SimdSweep> && std::is_same_v<Src, TriangleSource>)
+    return src.scattered_vertices();
+#endif
+  (void)src;
+  return false;
 }
 
 /// Returns the first primitive with an index out of range, or kInvalid. Primitives with a
@@ -132,11 +162,12 @@ std::uint32_t prepare(B& be, const Src& src, BuildState<B, Key>& s) {
   using Summary = PrepareSummary<typename Sweep::Box>;
   constexpr std::uint32_t K = B::kPrepareChunk;
   const Summary none{Sweep::empty(), Sweep::empty(), 0u, core::kInvalid};
+  const bool scattered = prefetch_vertices<Sweep>(src);
   const Summary sum = be.reduce(
       m / K + (m % K != 0 ? 1u : 0u), none,
       [=] HLBVH_LAMBDA(std::uint32_t chunk) {
         Summary r = none;
-        summarize<Sweep>(src, chunk * K, m - chunk * K < K ? m : chunk * K + K, bx, r);
+        summarize<Sweep>(src, chunk * K, m - chunk * K < K ? m : chunk * K + K, bx, r, scattered);
         return r;
       },
       [] HLBVH_LAMBDA(const Summary& a, const Summary& b) { return merge_summaries<Sweep>(a, b); },

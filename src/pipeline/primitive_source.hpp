@@ -63,6 +63,28 @@ struct TriangleSource {
     return finite;
   }
 
+  /// Whether consecutive triangles' first vertices often lie far apart in memory, from a sample
+  /// of 1024 neighbour pairs in 16 runs across the triangles: over a quarter of them more than
+  /// 32 vertices (six cache lines) apart. Meshes written in an order of their own (the shipped
+  /// bunny 76%, fg_hawaii and the robot 53%) are far from those whose vertices follow their
+  /// triangles (samurai_monastery 14%, the cocoa temple 8%, generated grids 0%). Reads indices
+  /// only, so any index is fine.
+  bool scattered_vertices() const {
+    if (!indices || count < 2) return false;
+    constexpr std::uint32_t kRuns = 16, kPairs = 64;
+    std::uint32_t far = 0, pairs = 0;
+    for (std::uint32_t r = 0; r < kRuns; ++r) {
+      const std::uint32_t begin = static_cast<std::uint32_t>(std::uint64_t{count - 1} * r / kRuns);
+      const std::uint32_t end = begin + kPairs < count - 1 ? begin + kPairs : count - 1;
+      for (std::uint32_t i = begin; i < end; ++i) {
+        const std::uint32_t a = indices[3 * i], b = indices[3 * (i + 1)];
+        far += (a > b ? a - b : b - a) > 32 ? 1u : 0u;
+        ++pairs;
+      }
+    }
+    return 4 * far > pairs;
+  }
+
 #if HLBVH_SIMD_SWEEP
   /// The box of vertices p, q, r (lanes 0-2) in SSE registers: the same bits as the scalar path
   /// for finite input (min/max differ from min_f/max_f only in the sign of a zero, and + 0
