@@ -61,6 +61,7 @@ struct Result {
   std::vector<std::uint32_t> perm, children, external;
   std::vector<core::Aabb> node_box;
   std::vector<core::Subtree> node_sub;
+  std::vector<pipeline::LeftChild> top_left;
 };
 
 /// A task's output before it is built: no nodes yet, the clusters as they arrive.
@@ -72,6 +73,7 @@ Result unbuilt(const ClusterSet& s) {
   r.external = s.external;
   r.node_box.assign(k, core::empty_box());
   r.node_sub.assign(k, core::Subtree{0.0f, 0u, 0u, 0u});
+  r.top_left.assign(k, pipeline::LeftChild{0u, 0u});
   return r;
 }
 
@@ -81,7 +83,8 @@ Result run(const ClusterSet& s) {
   Result r = unbuilt(s);
   std::vector<std::uint32_t> leaf_count = s.leaf_count;
   const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
-                                s.sorted_boxes.data(), /*top_base=*/0u, core::CostModel{1.0f, 1.0f, 8u},
+                                s.sorted_boxes.data(), r.top_left.data(), /*top_base=*/0u,
+                                core::CostModel{1.0f, 1.0f, 8u},
                                 kScale};
   const pipeline::TopView v{tree, r.perm.data(), s.box.data(), s.centroid.data(), s.prims.data(),
                             r.external.data(), 16};
@@ -109,6 +112,15 @@ TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
     ASSERT_TRUE(same_bytes(want.external, got.external)) << "trial " << trial;
     ASSERT_TRUE(same_bytes(want.node_box, got.node_box)) << "trial " << trial;
     ASSERT_TRUE(same_bytes(want.node_sub, got.node_sub)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.top_left, got.top_left)) << "trial " << trial;
+    // Each node's record of its left child is that child's (finalize places both children by it).
+    for (std::uint32_t id = 0; id + 1 < k; ++id) {
+      const std::uint32_t l = want.children[2 * id];
+      const bool leaf = core::is_leaf_ref(l);
+      EXPECT_EQ(want.top_left[id].size, leaf ? 1u : want.node_sub[l].size) << "trial " << trial << " node " << id;
+      EXPECT_EQ(want.top_left[id].prims, leaf ? s.leaf_count[core::ref_index(l)] : want.node_sub[l].prims)
+          << "trial " << trial << " node " << id;
+    }
     // The root covers every cluster: the sweep did build a tree.
     const std::uint32_t root = want.external[k];
     ASSERT_FALSE(core::is_leaf_ref(root));

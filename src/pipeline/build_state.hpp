@@ -60,6 +60,7 @@ struct BuildState {
   Buf<std::uint32_t> children;   // two references per inner node (core/refs.hpp)
   Buf<core::Aabb> node_box;
   Buf<core::Subtree> node_sub;
+  Buf<LeftChild> top_left;       // by top inner node
   Buf<std::uint8_t> parallel;    // 1 for a node visited by a level pass, 0 for one built in one thread
   Buf<std::uint32_t> leaf_count; // by first sorted slot of a leaf
   Buf<std::uint32_t> external;   // cluster roots [0, C), then the tree root at C
@@ -90,7 +91,7 @@ struct BuildState {
 template <class B, class Key>
 TreeView tree_view(BuildState<B, Key>& s) {
   return TreeView{s.children.data(), s.node_box.data(), s.node_sub.data(), s.leaf_count.data(),
-                  s.sorted_boxes.data(), s.top_base, s.params.cost, s.area_scale,
+                  s.sorted_boxes.data(), s.top_left.data(), s.top_base, s.params.cost, s.area_scale,
                   s.params.bottom_merge_size};
 }
 

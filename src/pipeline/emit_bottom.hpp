@@ -36,6 +36,7 @@ void allocate_nodes(B& be, BuildState<B, Key>& s) {
   s.children = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(s.node_capacity));
   s.node_box = be.template alloc<core::Aabb>(s.node_capacity);
   s.node_sub = be.template alloc<core::Subtree>(s.node_capacity);
+  s.top_left = be.template alloc<LeftChild>(c - 1);
   s.parallel = be.template alloc<std::uint8_t>(s.node_capacity);
   be.fill(s.parallel.data(), s.node_capacity, kSerialNode);
   s.leaf_count = be.template alloc<std::uint32_t>(n);

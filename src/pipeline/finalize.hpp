@@ -96,13 +96,14 @@ struct LayoutView {
       skip(r);
       return false;
     }
+    const LeftChild left = tree.is_top(id) ? tree.top_left[id - tree.top_base] : LeftChild{size_of(l), prims_of(l)};
     const std::uint32_t ldfs = visible && !collapsed ? dfs + 1 : core::kInvalid;
-    const std::uint32_t rdfs = visible && !collapsed ? dfs + 1 + size_of(l) : core::kInvalid;
+    const std::uint32_t rdfs = visible && !collapsed ? dfs + 1 + left.size : core::kInvalid;
     if (visible)
       out[dfs] = collapsed ? make_node(tree.node_box[id], offset, kLeafFlag | sub.prims)
                            : make_node(tree.node_box[id], ldfs, rdfs);
     assign(l, ldfs, offset);
-    assign(r, rdfs, offset + prims_of(l));
+    assign(r, rdfs, offset + left.prims);
     return true;
   }
 

@@ -28,12 +28,22 @@ struct ChildInfo {
   core::Subtree sub;
 };
 
+/// A top node's left child: its output nodes and primitives, which place both children in the
+/// depth-first layout. Kept by top node, next to each other: finalize's walk over the top level
+/// reads these instead of the subtree records of the cluster roots below, which lie far apart
+/// among the bottom nodes (one miss each; they were half of that walk's time).
+struct LeftChild {
+  std::uint32_t size;
+  std::uint32_t prims;
+};
+
 struct TreeView {
   std::uint32_t* children;
   core::Aabb* node_box;
   core::Subtree* node_sub;
   std::uint32_t* leaf_count;
   const core::Aabb* sorted_boxes;
+  LeftChild* top_left;  // by top node, id - top_base
   std::uint32_t top_base;
   core::CostModel cost;
   core::AreaScale scale;
@@ -66,6 +76,7 @@ struct TreeView {
     if (set_box) node_box[id] = core::merge(l.box, r.box);
     bool collapsed = false;
     node_sub[id] = core::combine(l.sub, r.sub, core::half_area(node_box[id], scale), cost, collapsed);
+    if (id >= top_base) top_left[id - top_base] = {l.sub.size, l.sub.prims};
   }
 
   /// update() for a node whose children's boxes the caller holds in `Sweep`'s form (with
@@ -74,8 +85,10 @@ struct TreeView {
   HLBVH_HD void update_from_boxes(std::uint32_t id, const typename Sweep::Box& left, const typename Sweep::Box& right,
                                   const typename Sweep::Box& merged) const {
     bool collapsed = false;
-    node_sub[id] = core::combine(subtree_of<Sweep>(children[2 * id], left), subtree_of<Sweep>(children[2 * id + 1], right),
-                                 Sweep::area(merged, scale), cost, collapsed);
+    const core::Subtree l = subtree_of<Sweep>(children[2 * id], left);
+    node_sub[id] = core::combine(l, subtree_of<Sweep>(children[2 * id + 1], right), Sweep::area(merged, scale), cost,
+                                 collapsed);
+    if (id >= top_base) top_left[id - top_base] = {l.size, l.prims};
   }
   /// The subtree of what a reference names, given its box in `Sweep`'s form.
   template <class Sweep>
