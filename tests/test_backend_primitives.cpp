@@ -169,6 +169,24 @@ TEST(BackendScan, ExclusiveScanMatchesSerial) {
   }
 }
 
+TEST(BackendFill, SetsExactlyTheItemsAskedFor) {
+  cpu::Backend be;
+  for (std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{32767}, std::size_t{32768}, std::size_t{32769},
+                        std::size_t{300001}}) {
+    // A guard item on either side must keep its value.
+    std::vector<std::uint8_t> bytes(n + 2, 7);
+    be.fill(bytes.data() + 1, n, std::uint8_t{1});
+    std::vector<std::uint32_t> words(n + 2, 7u);
+    be.fill(words.data() + 1, n, 0xabcdu);
+    EXPECT_EQ(bytes.front(), 7);
+    EXPECT_EQ(bytes.back(), 7);
+    EXPECT_EQ(words.front(), 7u);
+    EXPECT_EQ(words.back(), 7u);
+    EXPECT_EQ(std::count(bytes.begin() + 1, bytes.end() - 1, std::uint8_t{1}), static_cast<std::ptrdiff_t>(n)) << n;
+    EXPECT_EQ(std::count(words.begin() + 1, words.end() - 1, 0xabcdu), static_cast<std::ptrdiff_t>(n)) << n;
+  }
+}
+
 TEST(BackendSelect, SelectIndicesMatchesSerialCompaction) {
   cpu::Backend be;
   std::mt19937 rng(8);

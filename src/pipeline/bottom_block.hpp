@@ -165,56 +165,65 @@ class BlockBuilder {
   std::uint32_t cursor_ = 0;  // the lowest position written (0: the end, nothing yet)
 };
 
-/// Builds a task as a block and returns the box of its root. The task's root is node split - 1
-/// as in the breadth-first path, holding the box and subtree its parent reads; a root that is
-/// one leaf is linked as a leaf. A task that merges as a whole has node `begin` for its root
-/// (no other node of its range has an id). Out of line, one call per task: inlined into the
-/// stage's loop next to its merging twin, it measured 2M more instructions per robot build.
+/// Builds a task as a block. The task's root is node split - 1 as in the breadth-first path,
+/// holding the box and subtree its parent reads; a root that is one leaf is linked as a leaf.
+/// A task that merges as a whole has node `begin` for its root (no other node of its range has
+/// an id). A task that is cluster `cluster` writes its record into `records` when given, from
+/// registers (the caller reading a returned box back stalled on the block's pending stores).
+/// Out of line, one call per task: inlined into the stage's loop next to its merging twin, it
+/// measured 2M more instructions per robot build.
 template <bool kMerge, class Key>
-[[gnu::noinline]] core::Aabb build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
+[[gnu::noinline]] void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                Node* blocks, std::uint8_t* parallel, std::uint32_t* external, std::uint32_t slot,
-                               std::uint32_t begin, std::uint32_t end, bool same_point) {
+                               std::uint32_t begin, std::uint32_t end, bool same_point,
+                               const ClusterRecords* records, std::uint32_t cluster) {
+  using Sweep = core::DefaultSweep;
   using Builder = BlockBuilder<Key, kMerge>;
   if (kMerge && merges(tv.merge_size, begin, end)) {
     Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
     const typename Builder::Part r = b.build_merged(begin, end);
     core::store_ref(slot, begin, tv.children, external);
-    const core::Aabb box = core::DefaultSweep::aabb(r.box);
-    tv.node_box[begin] = box;
+    tv.node_box[begin] = Sweep::aabb(r.box);
     tv.node_sub[begin] = r.sub;
     parallel[begin] = kBlockRoot;
-    return box;
+    if (records) records->set<Sweep>(cluster, r.box, end - begin);
+    return;
   }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
-  if (id == core::kInvalid) return tv.leaf_box(begin, end - begin);
+  if (id == core::kInvalid) {
+    if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
+    return;
+  }
   Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
   const typename Builder::Part r = b.build_task(begin, end, split, sp);
-  const core::Aabb box = core::DefaultSweep::aabb(r.box);
-  tv.node_box[id] = box;
+  tv.node_box[id] = Sweep::aabb(r.box);
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;
-  return box;
+  if (records) records->set<Sweep>(cluster, r.box, end - begin);
 }
 
 /// Builds the task as a block when the backend makes blocks (kBlock > 0) and the task has at
-/// most `block_max` primitives; returns whether it did, and then the root's box in `root_box`.
-/// A function rather than `if constexpr` in the stage's lambda, which nvcc's extended lambdas
-/// do not allow.
+/// most `block_max` primitives; returns whether it did. `records`: as build_bottom_block. A
+/// function rather than `if constexpr` in the stage's lambda, which nvcc's extended lambdas do
+/// not allow.
 template <std::uint32_t kBlock, class Key>
 HLBVH_HD inline bool try_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                       Node* blocks, std::uint8_t* parallel, std::uint32_t* external,
                                       std::uint32_t slot, std::uint32_t begin, std::uint32_t end, bool same_point,
-                                      std::uint32_t block_max, core::Aabb& root_box) {
+                                      std::uint32_t block_max, const ClusterRecords* records,
+                                      std::uint32_t cluster) {
   if constexpr (kBlock == 0) {
     return false;
   } else {
     if (end - begin > block_max) return false;
     if (tv.merge_size > 0)
-      root_box = build_bottom_block<true>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
+      build_bottom_block<true>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point,
+                               records, cluster);
     else
-      root_box = build_bottom_block<false>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point);
+      build_bottom_block<false>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point,
+                                records, cluster);
     return true;
   }
 }

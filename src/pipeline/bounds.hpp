@@ -4,7 +4,6 @@
 #pragma once
 
 #include "pipeline/build_state.hpp"
-#include "pipeline/emit_bottom.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -33,14 +32,12 @@ void bottom_bounds(B& be, BuildState<B, Key>& s) {
   // first level (there, task k is cluster k and its entry a node id).
   const std::uint32_t c = s.num_clusters;
   const std::uint32_t* first_level = s.bottom_levels.data();
-  core::Aabb* cbox = s.cluster_box.data();
-  core::Vec3* ccen = s.cluster_centroid.data();
-  std::uint32_t* cprims = s.cluster_prims.data();
+  const ClusterRecords records = cluster_records(s);
   const std::uint32_t* ext = s.external.data();
   const std::uint32_t* cb = s.cluster_begin.data();
   be.for_each(c, [=] HLBVH_LAMBDA(std::uint32_t k) {
     if (first_level[k] == core::kInvalid) return;
-    set_cluster(cbox, ccen, cprims, k, tv.info(ext[k]).box, cb[k + 1] - cb[k]);
+    records.set(k, tv.info(ext[k]).box, cb[k + 1] - cb[k]);
   });
 }
 

@@ -89,6 +89,11 @@ struct BuildState {
 };
 
 template <class B, class Key>
+ClusterRecords cluster_records(BuildState<B, Key>& s) {
+  return {s.cluster_box.data(), s.cluster_centroid.data(), s.cluster_prims.data()};
+}
+
+template <class B, class Key>
 TreeView tree_view(BuildState<B, Key>& s) {
   return TreeView{s.children.data(), s.node_box.data(), s.node_sub.data(), s.leaf_count.data(),
                   s.sorted_boxes.data(), s.top_left.data(), s.top_base, s.params.cost, s.area_scale,

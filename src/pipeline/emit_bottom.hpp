@@ -46,14 +46,6 @@ void allocate_nodes(B& be, BuildState<B, Key>& s) {
   s.cluster_centroid = be.template alloc<core::Vec3>(c);
 }
 
-/// What the top level reads of cluster `c` whose root box is `box`.
-HLBVH_HD inline void set_cluster(core::Aabb* cbox, core::Vec3* ccen, std::uint32_t* cprims, std::uint32_t c,
-                                 const core::Aabb& box, std::uint32_t prims) {
-  cbox[c] = box;
-  ccen[c] = core::centroid(box);
-  cprims[c] = prims;
-}
-
 template <class B, class Key>
 void emit_bottom(B& be, BuildState<B, Key>& s) {
   allocate_nodes(be, s);
@@ -85,9 +77,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   std::uint32_t* levels = s.bottom_levels.data();
   std::uint8_t* parallel = s.parallel.data();
   const TreeView tv = tree_view(s);
-  core::Aabb* cbox = s.cluster_box.data();
-  core::Vec3* ccen = s.cluster_centroid.data();
-  std::uint32_t* cprims = s.cluster_prims.data();
+  const ClusterRecords records = cluster_records(s);
 
   // Step: one queue launch per level until no task is left. A cluster finished on the first
   // level (task i is cluster i there: a block, a small task or a leaf) records what the top
@@ -112,15 +102,12 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
-          core::Aabb root_box;
           if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
-                                       t.same_point != 0, block_max, root_box)) {
-            if (first) set_cluster(cbox, ccen, cprims, i, root_box, t.end - t.begin);
+                                       t.same_point != 0, block_max, first ? &records : nullptr, i))
             return out;
-          }
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);
-            if (first) set_cluster(cbox, ccen, cprims, i, tv.info(external[i]).box, t.end - t.begin);
+            if (first) records.set(i, tv.info(external[i]).box, t.end - t.begin);
             return out;
           }
           bool same_point = t.same_point != 0;
@@ -128,7 +115,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
               bottom_split(codes, ids, boxes, t.begin, t.end, tv.cost.max_leaf_size, same_point);
           const std::uint32_t id = make_bottom_node(tv, external, t.slot, t.begin, t.end, split);
           if (id == core::kInvalid) {
-            if (first) set_cluster(cbox, ccen, cprims, i, tv.leaf_box(t.begin, t.end - t.begin), t.end - t.begin);
+            if (first) records.set(i, tv.leaf_box(t.begin, t.end - t.begin), t.end - t.begin);
             return out;
           }
           level[i] = id;

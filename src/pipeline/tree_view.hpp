@@ -37,6 +37,22 @@ struct LeftChild {
   std::uint32_t prims;
 };
 
+/// What the top level reads of each cluster: its root's box, that box's centroid, and its
+/// primitive count.
+struct ClusterRecords {
+  core::Aabb* box;
+  core::Vec3* centroid;
+  std::uint32_t* prims;
+
+  /// Cluster c's record from its root's box in `Sweep`'s form (the centroid as core::centroid).
+  template <class Sweep = core::ScalarSweep>
+  HLBVH_HD void set(std::uint32_t c, const typename Sweep::Box& b, std::uint32_t count) const {
+    Sweep::store(box + c, b);
+    centroid[c] = Sweep::aabb(Sweep::centroid_point(b)).lo;
+    prims[c] = count;
+  }
+};
+
 struct TreeView {
   std::uint32_t* children;
   core::Aabb* node_box;

@@ -191,9 +191,15 @@ class Backend {
   void write(T* p, const T& v) {
     *p = v;
   }
+  /// Sets n items to v: std::fill_n over chunks (a memset for bytes), a chunk per task.
   template <class T>
   void fill(T* p, std::size_t n, const T& v) {
-    for_each(static_cast<std::uint32_t>(n), [=](std::uint32_t i) { p[i] = v; });
+    constexpr std::size_t kChunk = 1u << 15;
+    const auto chunks = static_cast<std::uint32_t>((n + kChunk - 1) / kChunk);
+    for_each(chunks, [=](std::uint32_t c) {
+      const std::size_t b = c * kChunk;
+      std::fill_n(p + b, std::min(kChunk, n - b), v);
+    }, 1);
   }
   /// Copies device data to the host; on the CPU a plain copy.
   template <class T>
