@@ -145,5 +145,33 @@ TEST(BuildErrors, OutputArraysKeepGivenValuesAndReportExhaustion) {
   EXPECT_THROW((void)OutputAllocator<Node>().allocate(std::size_t{1} << 56), OutOfMemory);
 }
 
+// Freed blocks of 1 MiB and more wait in the pool for a request of about their size (a rebuild
+// then takes no fresh, page-faulting memory); release_cached_memory() empties the pool.
+TEST(BuildErrors, PoolReusesLargeBlocksAndReleasesThem) {
+  release_cached_memory();
+  ASSERT_EQ(detail::cached_bytes(), 0u);
+  const std::size_t big = std::size_t{3} << 20;
+  void* a = detail::pooled_allocate(big);
+  static_cast<char*>(a)[big - 1] = 1;  // writable to its end
+  detail::pooled_free(a);
+  EXPECT_GE(detail::cached_bytes(), big);
+  void* b = detail::pooled_allocate(big - 4096);  // about the same size: the same block
+  EXPECT_EQ(b, a);
+  EXPECT_EQ(detail::cached_bytes(), 0u);
+  detail::pooled_free(b);
+  void* c = detail::pooled_allocate(4 * big);  // larger than anything cached: a block of its own
+  EXPECT_NE(c, a);
+  static_cast<char*>(c)[4 * big - 1] = 1;
+  void* d = detail::pooled_allocate(big / 2 - 4096);  // under half the cached block: not given it
+  EXPECT_NE(d, a);
+  detail::pooled_free(c);
+  detail::pooled_free(d);
+  // Small blocks are the scalable allocator's alone.
+  detail::pooled_free(detail::pooled_allocate(100));
+  EXPECT_GE(detail::cached_bytes(), 5 * big);
+  release_cached_memory();
+  EXPECT_EQ(detail::cached_bytes(), 0u);
+}
+
 }  // namespace
 }  // namespace hlbvh

@@ -5,7 +5,9 @@
 
 #include "bindings.hpp"
 #include "hlbvh/build.hpp"
+#include "hlbvh/cuda.hpp"
 #include "hlbvh/errors.hpp"
+#include "hlbvh/output_allocator.hpp"
 
 namespace nb = nanobind;
 
@@ -81,6 +83,14 @@ NB_MODULE(_hlbvh, m) {
   hlbvh::py::register_build(m);
   m.def("cuda_available", &hlbvh::cuda_available,
         "True when this module was built with the CUDA backend and a CUDA device is usable now.");
+  m.def(
+      "release_cached_memory",
+      [] {
+        hlbvh::release_cached_memory();
+        hlbvh::cuda::release_cached_memory();
+      },
+      "Returns the memory the library keeps between builds for the next one (host scratch and "
+      "output blocks; device memory of the CUDA pool) to the system. Live trees are not affected.");
 #if HLBVH_PY_HAVE_CUDA
   m.attr("built_with_cuda") = true;
 #else

@@ -300,3 +300,15 @@ def test_docstrings():
                 hlbvh.Bvh.save, hlbvh.DeviceBvh, hlbvh.preset_options, hlbvh]:
         assert obj.__doc__ and len(obj.__doc__) > 40, obj
     assert "stats['excluded']" in hlbvh.build.__doc__
+
+
+def test_release_cached_memory_keeps_live_trees():
+    # A mesh large enough for blocks the pool caches (1 MiB and more): built, released, rebuilt.
+    v, f = random_mesh(np.random.default_rng(7), 60000)
+    first = hlbvh.build(v, f)
+    before = nodes_bytes(first)
+    hlbvh.release_cached_memory()
+    first.validate()  # the live tree's arrays were not released
+    assert nodes_bytes(first) == before
+    again = hlbvh.build(v, f)
+    assert nodes_bytes(again) == before

@@ -1,8 +1,12 @@
 // The pool behind OutputAllocator and the CPU build's scratch buffers (backend/cpu/memory.hpp):
-// oneTBB's scalable allocator, which keeps freed large blocks for the next build.
+// oneTBB's scalable allocator, which keeps freed large blocks for the next build, and in front
+// of it a cache of the library's own for its biggest blocks.
 #include "hlbvh/output_allocator.hpp"
 
+#include <cstdint>
+#include <mutex>
 #include <string>
+#include <vector>
 
 #include <tbb/scalable_allocator.h>
 
@@ -12,15 +16,104 @@ namespace hlbvh::detail {
 
 namespace {
 constexpr std::size_t kAlignment = 64;  // a cache line: nodes never straddle two
+
+/// Blocks from this size on are kept here when freed, for a later request of about their size.
+/// The scalable allocator keeps large blocks only within a size and age budget of its own and
+/// maps the others afresh, so each build of a large mesh paid the kernel's page faults and
+/// zero-fill for its biggest buffers again (fg_hawaii, 2M triangles: 150 MB a build, half of
+/// its build time; docs/PERFORMANCE.md, change 75). Its own "huge block" mode would keep them
+/// too, but for every user of the allocator in the process, not just this library's blocks.
+constexpr std::size_t kCachedBlock = std::size_t{1} << 20;
+/// At most this many blocks wait in the cache (a build holds about a dozen large buffers at
+/// once); beyond it the oldest goes back to the allocator.
+constexpr std::size_t kCachedBlocks = 32;
+
+struct BlockCache {
+  struct Block {
+    void* p;
+    std::size_t bytes;  // usable size
+  };
+  std::mutex mutex;
+  std::vector<Block> blocks;  // oldest first
+
+  /// A cached block of at least `bytes` and at most twice that (the smallest such), or null.
+  void* take(std::size_t bytes) {
+    const std::lock_guard<std::mutex> lock(mutex);
+    std::size_t best = blocks.size();
+    for (std::size_t i = 0; i < blocks.size(); ++i)
+      if (blocks[i].bytes >= bytes && blocks[i].bytes / 2 <= bytes &&
+          (best == blocks.size() || blocks[i].bytes < blocks[best].bytes))
+        best = i;
+    if (best == blocks.size()) return nullptr;
+    void* p = blocks[best].p;
+    blocks.erase(blocks.begin() + static_cast<std::ptrdiff_t>(best));
+    return p;
+  }
+  void put(void* p, std::size_t bytes) {
+    void* evicted = nullptr;
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      if (blocks.size() == kCachedBlocks) {
+        evicted = blocks.front().p;
+        blocks.erase(blocks.begin());
+      }
+      blocks.push_back({p, bytes});
+    }
+    if (evicted) scalable_aligned_free(evicted);
+  }
+  void clear() {
+    std::vector<Block> all;
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      all.swap(blocks);
+    }
+    for (const Block& b : all) scalable_aligned_free(b.p);
+  }
+};
+
+BlockCache& block_cache() {
+  static BlockCache* cache = new BlockCache;  // never destroyed: frees may come from static destructors
+  return *cache;
 }
+}  // namespace
 
 void* pooled_allocate(std::size_t bytes) {
   if (bytes == 0) bytes = 1;
+  if (bytes >= kCachedBlock)
+    if (void* p = block_cache().take(bytes)) return p;
   void* p = scalable_aligned_malloc(bytes, kAlignment);
   if (!p) throw OutOfMemory("out of host memory allocating " + std::to_string(bytes) + " bytes");
   return p;
 }
 
-void pooled_free(void* p) noexcept { scalable_aligned_free(p); }
+void pooled_free(void* p) noexcept {
+  if (!p) return;
+  const std::size_t bytes = scalable_msize(p);
+  if (bytes >= kCachedBlock) {
+    try {
+      block_cache().put(p, bytes);
+      return;
+    } catch (...) {  // no room to remember it: back to the allocator
+    }
+  }
+  scalable_aligned_free(p);
+}
+
+std::size_t cached_bytes() {
+  BlockCache& c = block_cache();
+  const std::lock_guard<std::mutex> lock(c.mutex);
+  std::size_t total = 0;
+  for (const auto& b : c.blocks) total += b.bytes;
+  return total;
+}
 
 }  // namespace hlbvh::detail
+
+namespace hlbvh {
+
+void release_cached_memory() {
+  detail::block_cache().clear();
+  scalable_allocation_command(TBBMALLOC_CLEAN_ALL_BUFFERS, nullptr);
+}
+
+}  // namespace hlbvh
