@@ -82,6 +82,10 @@ void* pooled_allocate(std::size_t bytes) {
   if (bytes >= kCachedBlock)
     if (void* p = block_cache().take(bytes)) return p;
   void* p = scalable_aligned_malloc(bytes, kAlignment);
+  if (!p && cached_bytes() > 0) {  // what the cache holds may be what is missing
+    block_cache().clear();
+    p = scalable_aligned_malloc(bytes, kAlignment);
+  }
   if (!p) throw OutOfMemory("out of host memory allocating " + std::to_string(bytes) + " bytes");
   return p;
 }
