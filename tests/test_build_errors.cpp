@@ -171,6 +171,16 @@ TEST(BuildErrors, PoolReusesLargeBlocksAndReleasesThem) {
   EXPECT_GE(detail::cached_bytes(), 5 * big);
   release_cached_memory();
   EXPECT_EQ(detail::cached_bytes(), 0u);
+  // At most 1 GiB waits: the older of two 600 MiB blocks goes back (neither is touched, so
+  // this costs no memory).
+  const std::size_t huge = std::size_t{600} << 20;
+  void* e = detail::pooled_allocate(huge);
+  void* f = detail::pooled_allocate(huge);
+  detail::pooled_free(e);
+  detail::pooled_free(f);
+  EXPECT_GE(detail::cached_bytes(), huge);
+  EXPECT_LE(detail::cached_bytes(), std::size_t{1} << 30);
+  release_cached_memory();
 }
 
 }  // namespace

@@ -13,13 +13,14 @@ namespace detail {
 /// hlbvh::OutOfMemory. The build's scratch buffers come from here too.
 void* pooled_allocate(std::size_t bytes);
 void pooled_free(void* p) noexcept;
-/// Bytes of freed blocks the pool keeps for reuse (its cache of blocks of 1 MiB and more).
+/// Bytes of freed blocks the pool keeps for reuse (its cache of blocks of 1 MiB and more, at
+/// most 1 GiB).
 std::size_t cached_bytes();
 }  // namespace detail
 
 /// Returns the host memory that the library's pool keeps between builds (the freed scratch
-/// and output blocks of earlier builds, up to 32 blocks of 1 MiB or more, and what oneTBB's
-/// scalable allocator keeps below that) to the system. Memory of live trees is not affected;
+/// and output blocks of earlier builds: up to 32 blocks of 1 MiB or more and 1 GiB in all, and
+/// what oneTBB's scalable allocator keeps below that) to the system. Memory of live trees is not affected;
 /// the next build maps what it needs afresh.
 void release_cached_memory();
 

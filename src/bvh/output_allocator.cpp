@@ -24,9 +24,11 @@ constexpr std::size_t kAlignment = 64;  // a cache line: nodes never straddle tw
 /// its build time; docs/PERFORMANCE.md, change 75). Its own "huge block" mode would keep them
 /// too, but for every user of the allocator in the process, not just this library's blocks.
 constexpr std::size_t kCachedBlock = std::size_t{1} << 20;
-/// At most this many blocks wait in the cache (a build holds about a dozen large buffers at
-/// once); beyond it the oldest goes back to the allocator.
+/// At most this many blocks, and this many bytes, wait in the cache (a build holds about a
+/// dozen large buffers at once; a 2M-triangle build about 600 MB); beyond either the oldest go
+/// back to the allocator, and a block larger than the byte budget is not kept at all.
 constexpr std::size_t kCachedBlocks = 32;
+constexpr std::size_t kCachedBytes = std::size_t{1} << 30;
 
 struct BlockCache {
   struct Block {
@@ -35,6 +37,7 @@ struct BlockCache {
   };
   std::mutex mutex;
   std::vector<Block> blocks;  // oldest first
+  std::size_t bytes_held = 0;
 
   /// A cached block of at least `bytes` and at most twice that (the smallest such), or null.
   void* take(std::size_t bytes) {
@@ -46,26 +49,31 @@ struct BlockCache {
         best = i;
     if (best == blocks.size()) return nullptr;
     void* p = blocks[best].p;
+    bytes_held -= blocks[best].bytes;
     blocks.erase(blocks.begin() + static_cast<std::ptrdiff_t>(best));
     return p;
   }
+  /// Keeps block p (`bytes` usable, at most kCachedBytes), evicting the oldest as needed.
   void put(void* p, std::size_t bytes) {
-    void* evicted = nullptr;
+    std::vector<Block> evicted;
     {
       const std::lock_guard<std::mutex> lock(mutex);
-      if (blocks.size() == kCachedBlocks) {
-        evicted = blocks.front().p;
+      while (!blocks.empty() && (blocks.size() == kCachedBlocks || bytes_held + bytes > kCachedBytes)) {
+        evicted.push_back(blocks.front());
+        bytes_held -= blocks.front().bytes;
         blocks.erase(blocks.begin());
       }
       blocks.push_back({p, bytes});
+      bytes_held += bytes;
     }
-    if (evicted) scalable_aligned_free(evicted);
+    for (const Block& b : evicted) scalable_aligned_free(b.p);
   }
   void clear() {
     std::vector<Block> all;
     {
       const std::lock_guard<std::mutex> lock(mutex);
       all.swap(blocks);
+      bytes_held = 0;
     }
     for (const Block& b : all) scalable_aligned_free(b.p);
   }
@@ -93,7 +101,7 @@ void* pooled_allocate(std::size_t bytes) {
 void pooled_free(void* p) noexcept {
   if (!p) return;
   const std::size_t bytes = scalable_msize(p);
-  if (bytes >= kCachedBlock) {
+  if (bytes >= kCachedBlock && bytes <= kCachedBytes) {
     try {
       block_cache().put(p, bytes);
       return;
@@ -106,9 +114,7 @@ void pooled_free(void* p) noexcept {
 std::size_t cached_bytes() {
   BlockCache& c = block_cache();
   const std::lock_guard<std::mutex> lock(c.mutex);
-  std::size_t total = 0;
-  for (const auto& b : c.blocks) total += b.bytes;
-  return total;
+  return c.bytes_held;
 }
 
 }  // namespace hlbvh::detail
