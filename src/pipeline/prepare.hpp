@@ -70,7 +70,7 @@ inline constexpr std::uint32_t kVertexPrefetchAhead = 16;
 /// vertex (the 16-byte loads need one more) or out of range. The same boxes and bounds.
 /// `kAhead` > 0: the vertices of the triangle kAhead on are prefetched, so that their misses
 /// overlap (an index past the input is not read; a prefetch of any address is harmless). It
-/// pays where vertices are scattered (robot prepare 1.40 -> 0.93 ms at 2 threads) and costs
+/// pays where vertices are scattered (robot prepare 1.59 -> 1.07 ms at 2 threads) and costs
 /// where they follow the triangles (cocoa 1.77 -> 2.02 ms), hence the choice per mesh.
 template <bool kIndexed, std::uint32_t kAhead>
 inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,

@@ -31,7 +31,7 @@ struct ChildInfo {
 /// A top node's left child: its output nodes and primitives, which place both children in the
 /// depth-first layout. Kept by top node, next to each other: finalize's walk over the top level
 /// reads these instead of the subtree records of the cluster roots below, which lie far apart
-/// among the bottom nodes (one miss each; they were half of that walk's time).
+/// among the bottom nodes (one miss each: 38% of that walk's time samples).
 struct LeftChild {
   std::uint32_t size;
   std::uint32_t prims;
