@@ -90,7 +90,7 @@ void* pooled_allocate(std::size_t bytes) {
   if (bytes >= kCachedBlock)
     if (void* p = block_cache().take(bytes)) return p;
   void* p = scalable_aligned_malloc(bytes, kAlignment);
-  if (!p && cached_bytes() > 0) {  // what the cache holds may be what is missing
+  if (!p) {  // what the cache holds may be what is missing
     block_cache().clear();
     p = scalable_aligned_malloc(bytes, kAlignment);
   }

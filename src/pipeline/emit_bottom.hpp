@@ -84,14 +84,12 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   // level reads of it now, its box still in registers; bottom_bounds does the others, whose
   // first-level entry is a node id.
   std::uint32_t count = s.num_clusters;
-  bool first_level = true;
   while (count > 0) {
     const std::uint32_t level_base = s.bottom_level_offsets.back();
     std::uint32_t* level = levels + level_base;
     const BottomTask* in = cur;
     const std::uint32_t tasks = count;
-    const bool first = first_level;
-    first_level = false;
+    const bool first = level_base == 0;
     // A queue chunk should hold a few thousand primitives: many per chunk when tasks are tiny,
     // one task per chunk when each is a whole block.
     const std::uint32_t grain = static_cast<std::uint32_t>(

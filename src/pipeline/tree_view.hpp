@@ -92,7 +92,7 @@ struct TreeView {
     if (set_box) node_box[id] = core::merge(l.box, r.box);
     bool collapsed = false;
     node_sub[id] = core::combine(l.sub, r.sub, core::half_area(node_box[id], scale), cost, collapsed);
-    if (id >= top_base) top_left[id - top_base] = {l.sub.size, l.sub.prims};
+    keep_left(id, l.sub);
   }
 
   /// update() for a node whose children's boxes the caller holds in `Sweep`'s form (with
@@ -104,7 +104,11 @@ struct TreeView {
     const core::Subtree l = subtree_of<Sweep>(children[2 * id], left);
     node_sub[id] = core::combine(l, subtree_of<Sweep>(children[2 * id + 1], right), Sweep::area(merged, scale), cost,
                                  collapsed);
-    if (id >= top_base) top_left[id - top_base] = {l.size, l.prims};
+    keep_left(id, l);
+  }
+  /// A top node's record of its left child (`LeftChild`); bottom nodes keep none.
+  HLBVH_HD void keep_left(std::uint32_t id, const core::Subtree& left) const {
+    if (id >= top_base) top_left[id - top_base] = {left.size, left.prims};
   }
   /// The subtree of what a reference names, given its box in `Sweep`'s form.
   template <class Sweep>
