@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "hlbvh/node.hpp"
+#include "core/prefetch.hpp"
 #include "pipeline/bounds.hpp"
 #include "pipeline/build_state.hpp"
 #include "pipeline/bottom_block.hpp"
@@ -211,7 +212,7 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
     const core::Subtree sub = lv.tree.node_sub[id];
     const Node* src = lv.blocks + (block_end(sub.first, sub.prims) - sub.size);
     // 2 nodes a line; the destination is written by streaming stores, which need no fetch.
-    for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) __builtin_prefetch(src + j);
+    for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) core::prefetch(src + j);
   };
   be.for_each((ids + kChunk - 1) / kChunk, [=](std::uint32_t c) {
     std::uint32_t roots[kChunk];
@@ -230,8 +231,8 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
       if (parallel[id] == kBlockRoot) roots[nr++] = id;
     for (std::uint32_t k = 0; k < nr; ++k) {
       if (k + 2 * kAhead < nr) {
-        __builtin_prefetch(lv.tree.node_sub + roots[k + 2 * kAhead]);
-        __builtin_prefetch(lv.place + roots[k + 2 * kAhead]);
+        core::prefetch(lv.tree.node_sub + roots[k + 2 * kAhead]);
+        core::prefetch(lv.place + roots[k + 2 * kAhead]);
       }
       if (k + kAhead < nr) prefetch_block(roots[k + kAhead]);
       const NodePlace pl = lv.place[roots[k]];

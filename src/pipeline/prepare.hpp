@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "core/prefetch.hpp"
 #include "core/refs.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/build_state.hpp"
@@ -87,7 +88,7 @@ inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std:
     if (kAhead > 0 && i < ahead_end) {
       const std::uint32_t* f = src.indices + 3 * (i + kAhead);
       for (int k = 0; k < 3; ++k)
-        _mm_prefetch(reinterpret_cast<const char*>(src.vertices + 3 * std::size_t{f[k]}), _MM_HINT_T0);
+        core::prefetch(src.vertices + 3 * std::size_t{f[k]});
     }
     const std::uint32_t v0 = kIndexed ? src.indices[3 * i] : 3 * i;
     const std::uint32_t v1 = kIndexed ? src.indices[3 * i + 1] : 3 * i + 1;

@@ -2,6 +2,7 @@
 // primitive boxes gathered into sorted order so that every later stage reads them sequentially.
 #pragma once
 
+#include "core/prefetch.hpp"
 #include "pipeline/build_state.hpp"
 
 namespace hlbvh::pipeline {
@@ -18,7 +19,7 @@ void sort_primitives(B& be, BuildState<B, Key>& s) {
   be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t k) {
 #if !defined(__CUDA_ARCH__)
     // The boxes are in input order, so these reads jump: on the host, start one 32 items ahead.
-    if (k + 32 < n) __builtin_prefetch(bx + ids[k + 32]);
+    if (k + 32 < n) core::prefetch(bx + ids[k + 32]);
 #endif
     out[k] = bx[ids[k]];
   });

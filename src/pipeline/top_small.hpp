@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "core/refs.hpp"
+#include "core/prefetch.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
 
@@ -288,9 +289,9 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
     // The clusters' subtree records lie far apart (their roots are bottom nodes): fetched now,
     // together, rather than one miss at a time as the merges reach them.
     if (core::is_leaf_ref(ref))
-      __builtin_prefetch(v.tree.leaf_count + core::ref_index(ref));
+      core::prefetch(v.tree.leaf_count + core::ref_index(ref));
     else
-      __builtin_prefetch(v.tree.node_sub + ref);
+      core::prefetch(v.tree.node_sub + ref);
 #endif
     items.set(j, Sweep::load(v.cluster_box[c]), ref, v.tree.scale);
   }
