@@ -8,6 +8,8 @@
 // must keep, wherever the helper is called from.
 #pragma once
 
+#include <cstddef>
+
 #include "hlbvh/config.hpp"
 
 namespace hlbvh::core {
@@ -23,6 +25,14 @@ HLBVH_HD inline void prefetch(const void* p) {
   __builtin_prefetch(p);
   asm volatile("" : : "r"(p));
 #endif
+}
+
+/// Fetches up to `lines` cache lines of the `bytes` bytes at `lo`, from the last one down (the
+/// order a right-to-left builder reads or writes them in).
+HLBVH_HD inline void prefetch_tail(const void* lo, std::size_t bytes, int lines) {
+  const char* p = static_cast<const char*>(lo);
+  for (int k = 0; k < lines && std::size_t{64} * static_cast<std::size_t>(k) < bytes; ++k)
+    prefetch(p + (bytes - 1 - std::size_t{64} * static_cast<std::size_t>(k)));
 }
 
 }  // namespace hlbvh::core

@@ -46,9 +46,9 @@ inline constexpr int kBlockLinesAhead = 16;
 /// 4.64 -> 4.29 ms on the robot at 2 threads). No-op on a device.
 HLBVH_HD inline void prefetch_block_region(const Node* blocks, std::uint32_t begin, std::uint32_t end) {
 #if !defined(__CUDA_ARCH__)
-  const char* lo = reinterpret_cast<const char*>(blocks + 2 * static_cast<std::size_t>(begin));
-  const char* last = reinterpret_cast<const char*>(blocks + block_end(begin, end - begin));  // the last node
-  for (int k = 0; k < kBlockLinesAhead && last - 64 * k >= lo; ++k) core::prefetch(last - 64 * k);
+  // The region's first byte up to the first byte of its last node, whose line comes first.
+  const std::size_t first = 2 * static_cast<std::size_t>(begin), last = block_end(begin, end - begin);
+  core::prefetch_tail(blocks + first, (last - first) * sizeof(Node) + 1, kBlockLinesAhead);
 #else
   (void)blocks;
   (void)begin;
@@ -67,14 +67,11 @@ HLBVH_HD inline void prefetch_task_inputs(const Key* codes, const core::Aabb* bo
                                           std::uint32_t end) {
 #if !defined(__CUDA_ARCH__)
   constexpr int kCodeLines = 4, kBoxLines = 8;  // 32 codes, 21 boxes: the typical cluster
-  const char* c_lo = reinterpret_cast<const char*>(codes + begin);
-  const char* c = reinterpret_cast<const char*>(codes + end) - 1;
-  for (int k = 0; k < kCodeLines && c - 64 * k >= c_lo; ++k) core::prefetch(c - 64 * k);
-  core::prefetch(c_lo);
-  core::prefetch(codes + begin + (end - begin) / 2);
-  const char* b_lo = reinterpret_cast<const char*>(boxes + begin);
-  const char* b = reinterpret_cast<const char*>(boxes + end) - 1;
-  for (int k = 0; k < kBoxLines && b - 64 * k >= b_lo; ++k) core::prefetch(b - 64 * k);
+  const std::size_t n = end - begin;
+  core::prefetch_tail(codes + begin, n * sizeof(Key), kCodeLines);
+  core::prefetch(codes + begin);
+  core::prefetch(codes + begin + n / 2);
+  core::prefetch_tail(boxes + begin, n * sizeof(core::Aabb), kBoxLines);
 #else
   (void)codes;
   (void)boxes;
