@@ -80,6 +80,27 @@ HLBVH_HD inline void prefetch_task_inputs(const Key* codes, const core::Aabb* bo
 #endif
 }
 
+/// Fetches, for writing, what task [begin, end) writes of its root when it ends: the box,
+/// subtree and flag of node split - 1, for a split the task has yet to find inside the range.
+/// The lines at the range's middle hold it most often for the small tasks (a line holds 2-3
+/// boxes, 4 subtrees, 64 flags), whose root records otherwise wait in the store buffer on a
+/// write miss each (emit_bottom at 2 threads, p10 of 41-51 rounds: robot 3.56 -> 3.33 ms and
+/// 3.73 -> 3.57, samurai 2.63 -> 2.52 and 2.82 -> 2.69). No-op on a device.
+HLBVH_HD inline void prefetch_root_records(const TreeView& tv, const std::uint8_t* parallel, std::uint32_t begin,
+                                           std::uint32_t end) {
+#if !defined(__CUDA_ARCH__)
+  const std::uint32_t mid = begin + (end - begin) / 2;
+  core::prefetch(tv.node_box + mid);
+  core::prefetch(tv.node_sub + mid);
+  core::prefetch(parallel + mid);
+#else
+  (void)tv;
+  (void)parallel;
+  (void)begin;
+  (void)end;
+#endif
+}
+
 /// `kMerge`: the build merges small ranges (bottom_merge.hpp, TreeView::merge_size > 0). A
 /// template parameter, so that the default build's hot loop carries none of it.
 template <class Key, bool kMerge>
