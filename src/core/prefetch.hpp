@@ -3,9 +3,9 @@
 // GCC models __builtin_prefetch (and _mm_prefetch, built on it) as free of side effects, so a
 // function or lambda that only reads and prefetches counts as pure, and a call to it whose
 // result is unused is deleted before it could be inlined: finalize's look-ahead over the block
-// sources (change 47) was compiled away that way, and so was a first form of
-// prefetch_task_inputs (bottom_block.hpp). An asm statement is a side effect the optimiser
-// must keep, wherever the helper is called from.
+// sources (change 47) was compiled away that way, and so was a first form of the bottom
+// tasks' look-ahead (prefetch_bottom_task, bottom_block.hpp). An asm statement is a side
+// effect the optimiser must keep, wherever the helper is called from.
 #pragma once
 
 #include <cstddef>

@@ -36,69 +36,40 @@ HLBVH_HD inline std::size_t block_end(std::uint32_t first, std::uint32_t prims) 
   return 2 * (static_cast<std::size_t>(first) + prims) - 1;
 }
 
-/// Lines at the end of a task's block region fetched for writing before its task starts.
+/// Cache lines fetched, from the end down, of a task's block region, codes and boxes.
 inline constexpr int kBlockLinesAhead = 16;
+inline constexpr int kCodeLinesAhead = 4;  // 32 codes
+inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 
-/// Fetches, for writing, the last kBlockLinesAhead cache lines of the block region of task
-/// [begin, end) (where its builder writes first, going down), so that a thread building the
-/// task before it does not wait on those lines' misses when this one starts: the builder's
-/// stores otherwise fill the store buffer at every task's first lines (emit_bottom median
-/// 4.64 -> 4.29 ms on the robot at 2 threads). No-op on a device.
-HLBVH_HD inline void prefetch_block_region(const Node* blocks, std::uint32_t begin, std::uint32_t end) {
-#if !defined(__CUDA_ARCH__)
-  // The region's first byte up to the first byte of its last node, whose line comes first.
-  const std::size_t first = 2 * static_cast<std::size_t>(begin), last = block_end(begin, end - begin);
-  core::prefetch_tail(blocks + first, (last - first) * sizeof(Node) + 1, kBlockLinesAhead);
-#else
-  (void)blocks;
-  (void)begin;
-  (void)end;
-#endif
-}
-
-/// Fetches the sorted codes and boxes that task [begin, end) reads first, before it starts:
-/// the last lines of each (its builder goes down from the end), its first code and the middle
-/// one (where the binary search for its first split starts). The arrays are a few MB and were
-/// last walked by earlier stages, so each small task otherwise began with a few dependent
-/// misses: perf put 24% of the block builder's samples on a leaf's box load (emit_bottom at 2
-/// threads, p10 of 41 rounds: samurai 3.01 -> 2.75 ms, robot 4.71 -> 4.01). No-op on a device.
+/// Fetches what bottom task [begin, end) touches first, while the task before it is built (on
+/// the host; core::prefetch does nothing on a device). Each small task otherwise starts with a
+/// few misses that no instruction count shows (docs/PERFORMANCE.md, changes 76-78):
+/// - the last lines of its block region, for writing: its builder writes there first, going
+///   down, and the write misses filled the store buffer (emit_bottom median 4.64 -> 4.29 ms on
+///   the robot at 2 threads);
+/// - the last lines of its sorted codes and boxes, its first code and its middle one, where
+///   the binary search for its first split starts: the arrays are a few MB, last walked by
+///   earlier stages (perf put 24% of the block builder's samples on a leaf's box load;
+///   emit_bottom at 2 threads, p10 of 41 rounds: samurai 3.01 -> 2.75 ms, robot 4.71 -> 4.01);
+/// - for writing, its root's box, subtree and flag (node split - 1, for a split it has yet to
+///   find), at the range's middle, where a small task's root most often lies (a line holds 2-3
+///   boxes, 4 subtrees, 64 flags): robot 3.56 -> 3.33 ms and 3.73 -> 3.57, samurai 2.63 ->
+///   2.52 and 2.82 -> 2.69 (p10 of 41-51 rounds).
 template <class Key>
-HLBVH_HD inline void prefetch_task_inputs(const Key* codes, const core::Aabb* boxes, std::uint32_t begin,
-                                          std::uint32_t end) {
-#if !defined(__CUDA_ARCH__)
-  constexpr int kCodeLines = 4, kBoxLines = 8;  // 32 codes, 21 boxes: the typical cluster
+HLBVH_HD inline void prefetch_bottom_task(const TreeView& tv, const Key* codes, const Node* blocks,
+                                          const std::uint8_t* parallel, std::uint32_t begin, std::uint32_t end) {
   const std::size_t n = end - begin;
-  core::prefetch_tail(codes + begin, n * sizeof(Key), kCodeLines);
+  // The block region's first byte up to the first byte of its last node, whose line comes first.
+  const std::size_t region = 2 * std::size_t{begin}, last = block_end(begin, end - begin);
+  core::prefetch_tail(blocks + region, (last - region) * sizeof(Node) + 1, kBlockLinesAhead);
+  core::prefetch_tail(codes + begin, n * sizeof(Key), kCodeLinesAhead);
   core::prefetch(codes + begin);
   core::prefetch(codes + begin + n / 2);
-  core::prefetch_tail(boxes + begin, n * sizeof(core::Aabb), kBoxLines);
-#else
-  (void)codes;
-  (void)boxes;
-  (void)begin;
-  (void)end;
-#endif
-}
-
-/// Fetches, for writing, what task [begin, end) writes of its root when it ends: the box,
-/// subtree and flag of node split - 1, for a split the task has yet to find inside the range.
-/// The lines at the range's middle hold it most often for the small tasks (a line holds 2-3
-/// boxes, 4 subtrees, 64 flags), whose root records otherwise wait in the store buffer on a
-/// write miss each (emit_bottom at 2 threads, p10 of 41-51 rounds: robot 3.56 -> 3.33 ms and
-/// 3.73 -> 3.57, samurai 2.63 -> 2.52 and 2.82 -> 2.69). No-op on a device.
-HLBVH_HD inline void prefetch_root_records(const TreeView& tv, const std::uint8_t* parallel, std::uint32_t begin,
-                                           std::uint32_t end) {
-#if !defined(__CUDA_ARCH__)
+  core::prefetch_tail(tv.sorted_boxes + begin, n * sizeof(core::Aabb), kBoxLinesAhead);
   const std::uint32_t mid = begin + (end - begin) / 2;
   core::prefetch(tv.node_box + mid);
   core::prefetch(tv.node_sub + mid);
   core::prefetch(parallel + mid);
-#else
-  (void)tv;
-  (void)parallel;
-  (void)begin;
-  (void)end;
-#endif
 }
 
 /// `kMerge`: the build merges small ranges (bottom_merge.hpp, TreeView::merge_size > 0). A

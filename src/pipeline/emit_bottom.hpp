@@ -100,11 +100,8 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
-          if (kBlock > 0 && i + 1 < tasks) {
-            prefetch_block_region(blocks, in[i + 1].begin, in[i + 1].end);
-            prefetch_task_inputs(codes, boxes, in[i + 1].begin, in[i + 1].end);
-            prefetch_root_records(tv, parallel, in[i + 1].begin, in[i + 1].end);
-          }
+          if (kBlock > 0 && i + 1 < tasks)
+            prefetch_bottom_task(tv, codes, blocks, parallel, in[i + 1].begin, in[i + 1].end);
           if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
                                        t.same_point != 0, block_max, first ? &records : nullptr, i))
             return out;
