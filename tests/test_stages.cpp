@@ -33,12 +33,15 @@ class BreadthFirstBackend : public cpu::Backend {
 };
 using BreadthFirstState = pipeline::BuildState<BreadthFirstBackend, std::uint32_t>;
 
-/// Blocks of at most 64 primitives and top tasks of at most 100 clusters: level passes above,
-/// blocks below, on small scenes too.
+/// Blocks of at most 64 primitives and top tasks of at most 100 clusters: level passes above
+/// the blocks, top nodes made by recursion above the one-thread top tasks, on small scenes too;
+/// as if for 16 threads, the top's first levels split by all threads, in chunks of 16 clusters.
 class SmallBlockBackend : public cpu::Backend {
  public:
   static constexpr std::uint32_t kBottomBlock = 64;
   static constexpr std::uint32_t kTopBlockMax = 100;
+  static constexpr std::uint32_t kTopWideChunk = 16;
+  [[nodiscard]] static std::uint32_t threads() { return 16; }
   [[nodiscard]] std::uint32_t top_block_size(std::uint32_t) const { return kTopBlockMax; }
   [[nodiscard]] std::uint32_t bottom_block_size(std::uint32_t) const { return kBottomBlock; }
 };

@@ -4,6 +4,8 @@
 // keys and integer counts, so the bins are the same whatever the timing), the best boundary is
 // chosen, the clusters are partitioned stably, and the children are pushed to the next queue.
 // A node is numbered by its split position among the clusters, so numbering needs no atomics.
+// Backends whose threads build top tasks depth-first (the CPU) make the same tree by recursion
+// instead (top_tree.hpp).
 #pragma once
 
 #include <utility>
@@ -16,6 +18,7 @@
 #include "pipeline/build_state.hpp"
 #include "pipeline/top_block.hpp"
 #include "pipeline/top_small.hpp"
+#include "pipeline/top_tree.hpp"
 
 namespace hlbvh::pipeline {
 
@@ -111,11 +114,8 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   auto perm = be.template alloc<std::uint32_t>(C);
   auto tmp = be.template alloc<std::uint32_t>(C);
-  // The bins of each position, kept by the binning for the partition (the level passes' and
-  // the depth-first tasks' of top_block.hpp).
+  // The bins of each position, kept by the binning for the partition.
   auto bin_codes = be.template alloc<std::uint32_t>(C);
-  auto queue_a = be.template alloc<TopTask>(C);
-  auto queue_b = be.template alloc<TopTask>(C);
   s.top_levels = be.template alloc<std::uint32_t>(C);
   const TopView v{tree_view(s),       perm.data(),       s.cluster_box.data(), s.cluster_centroid.data(),
                   s.cluster_prims.data(), s.external.data(), nb};
@@ -128,18 +128,25 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       C, core::empty_box(),
       [=] HLBVH_LAMBDA(std::uint32_t i) { return core::Aabb{ccen[i], ccen[i]}; },
       [] HLBVH_LAMBDA(const core::Aabb& a, const core::Aabb& b) { return core::merge(a, b); });
-  be.write(queue_a.data(), TopTask{core::external_slot(C), 0u, C, 0u, root_cb});
+  const TopTask root_task{core::external_slot(C), 0u, C, 0u, root_cb};
 
+  if constexpr (B::kTopBlockMax > 0) {
+    // Backends whose threads build top tasks depth-first (the CPU): the same tree by recursion
+    // (top_tree.hpp), the nodes above the one-thread tasks listed by depth for the later stages.
+    const std::uint32_t wide_min = std::max(serial_max + 1, C / be.threads());
+    TopTreeBuilder<B>(be, v, tmp.data(), bin_codes.data(), s.parallel.data(), serial_max, wide_min).build(root_task);
+    s.root = be.read(s.external.data() + C);
+    list_level_nodes(v.tree, s.parallel.data(), s.root, s.top_levels.data(), s.top_level_offsets);
+    return;
+  }
+
+  // A device: level passes through work queues; a small task is finished on its level, by one
+  // thread, so the host reads one counter per level.
+  auto queue_a = be.template alloc<TopTask>(C);
+  auto queue_b = be.template alloc<TopTask>(C);
+  be.write(queue_a.data(), root_task);
   TopTask* cur = queue_a.data();
   TopTask* next = queue_b.data();
-  // Tasks one thread finishes. With depth-first top tasks (the CPU: every task up to
-  // serial_max, so the level passes are only for the first few, widest levels) they wait here
-  // and all run in one launch at the end: their ranges are disjoint from those the level passes
-  // still partition, and one launch balances the threads better than one per level. A device
-  // finishes its small tasks level by level instead, so it reads one counter per level.
-  constexpr bool kDefer = B::kTopBlockMax > 0;
-  auto serial_tasks = be.template alloc<TopTask>(kDefer ? C : 0);
-  std::uint32_t num_serial = 0;
   std::uint32_t* tp = tmp.data();
   std::uint32_t* codes = bin_codes.data();
   std::uint32_t count = 1;
@@ -147,22 +154,11 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     const TopTask* in = cur;
     const std::uint32_t tasks = count;
 
-    // Step: the small tasks, set aside or finished now, one thread each.
-    if constexpr (kDefer) {
-      num_serial += be.template push_queue<TopTask, 1>(
-          tasks,
-          [=] HLBVH_LAMBDA(std::uint32_t i) {
-            core::Emit<TopTask, 1> out;
-            if (in[i].end - in[i].begin <= serial_max) out.push(in[i]);
-            return out;
-          },
-          serial_tasks.data() + num_serial);
-    } else {
-      be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
-        const TopTask t = in[i];
-        if (t.end - t.begin <= serial_max) build_serial_top<B::kTopBlockMax>(v, tp, codes, t);
-      }, 1);
-    }
+    // Step: the small tasks, one thread each.
+    be.for_each(tasks, [=] HLBVH_LAMBDA(std::uint32_t i) {
+      const TopTask t = in[i];
+      if (t.end - t.begin <= serial_max) build_small_top(v, t.slot, t.begin, t.end);
+    }, 1);
 
     // Step: chunks of the large tasks, and each large task's rank among them.
     auto chunks = be.template alloc<std::uint32_t>(tasks);
@@ -313,9 +309,6 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     std::swap(cur, next);
   }
 
-  // Step: the small tasks, one thread each.
-  const TopTask* st = serial_tasks.data();
-  be.for_each(num_serial, [=] HLBVH_LAMBDA(std::uint32_t i) { build_serial_top<B::kTopBlockMax>(v, tp, codes, st[i]); }, 1);
   s.root = be.read(s.external.data() + C);
 }
 

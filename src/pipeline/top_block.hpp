@@ -14,6 +14,14 @@
 
 namespace hlbvh::pipeline {
 
+/// One node of a top task: where the stable partition cut its positions, the node's box and
+/// each side's centroid bounds (exact).
+struct TopSplit {
+  std::uint32_t mid;
+  core::Aabb box;
+  core::Aabb cb[2];
+};
+
 class TopBlockBuilder {
  public:
   /// `tmp` and `bin_codes` have a slot for every position of the permutation (tasks own
@@ -33,6 +41,19 @@ class TopBlockBuilder {
       build_small_top(v_, slot, begin, end);
       return;
     }
+    // The node, its children, then its subtree from theirs.
+    const TopSplit sp = split(begin, end, cbounds);
+    const std::uint32_t id = v_.node_id(sp.mid);
+    v_.link(slot, id);
+    v_.tree.node_box[id] = sp.box;
+    build(core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
+    build(core::child_slot(id, 1), sp.mid, end, sp.cb[1]);
+    v_.tree.update(id, false);
+  }
+
+  /// The binned SAH node over positions [begin, end) (at least two), its positions partitioned.
+  TopSplit split(std::uint32_t begin, std::uint32_t end, const core::Aabb& cbounds) {
+    const std::uint32_t k = end - begin;
     const int nb = v_.bins;
     const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
 
@@ -42,7 +63,6 @@ class TopBlockBuilder {
     // take turns (breaking the chain of updates through memory) and are merged after; min/max
     // and counts make the merge exact. Each position keeps its three bins, a byte each, for the
     // partition.
-    using Sweep = core::DefaultSweep;
     using SweepBin = core::SweepBin<Sweep>;
     SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
     for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
@@ -59,56 +79,37 @@ class TopBlockBuilder {
     core::Bin bins[3 * core::kMaxBins];
     for (int i = 0; i < 3 * nb; ++i)
       bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
-    const core::BinSplit split = core::best_bin_split(bins, nb, v_.tree.scale);
-    core::Aabb node = core::empty_box();
-    for (int i = 0; i < nb; ++i) node = core::merge(node, bins[i].box);
+    TopSplit out;
+    const core::BinSplit choice = core::best_bin_split(bins, nb, v_.tree.scale);
+    out.box = core::empty_box();
+    for (int i = 0; i < nb; ++i) out.box = core::merge(out.box, bins[i].box);
 
     // Step: stable partition in one pass: lefts move down in place (never past their reader),
     // rights wait in tmp; each side's centroid bounds on the way.
-    const bool by_count = !split.valid;  // no useful boundary: by count, as the level pass
-    const int last_left = split.bin;
+    const bool by_count = !choice.valid;  // no useful boundary: by count, as the level pass
     core::SideBounds<Sweep> side_cb;
     std::uint32_t l = 0, r = 0;
-    for (std::uint32_t p = begin; p < end; ++p) {
-      const std::uint32_t c = v_.perm[p];
-      const bool left = by_count ? p - begin < k / 2 : core::bin_of(bin_codes_[p], split.axis) <= last_left;
+    for (std::uint32_t q = begin; q < end; ++q) {
+      const std::uint32_t c = v_.perm[q];
+      const bool left = by_count ? q - begin < k / 2 : core::bin_of(bin_codes_[q], choice.axis) <= choice.bin;
       if (left)
         v_.perm[begin + l++] = c;
       else
         tmp_[begin + r++] = c;
       side_cb.add(left, v_.cluster_centroid[c]);
     }
-    const core::Aabb cb[2] = {side_cb.aabb(0), side_cb.aabb(1)};
-    const std::uint32_t nleft = l;
-    for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + nleft + j] = tmp_[begin + j];
-
-    // Step: the node, its children, then its subtree from theirs.
-    const std::uint32_t m = begin + nleft;
-    const std::uint32_t id = v_.node_id(m);
-    v_.link(slot, id);
-    v_.tree.node_box[id] = node;
-    build(core::child_slot(id, 0), begin, m, cb[0]);
-    build(core::child_slot(id, 1), m, end, cb[1]);
-    v_.tree.update(id, false);
+    for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + l + j] = tmp_[begin + j];
+    out.mid = begin + l;
+    out.cb[0] = side_cb.aabb(0);
+    out.cb[1] = side_cb.aabb(1);
+    return out;
   }
 
  private:
+  using Sweep = core::DefaultSweep;
   const TopView& v_;
   std::uint32_t* tmp_;
   std::uint32_t* bin_codes_;
 };
-
-/// A task one thread finishes: depth-first binned SAH where the backend has top blocks
-/// (kTopBlockMax > 0), else the clustering of a small task. A function rather than
-/// `if constexpr` in the stage's lambda, which nvcc's extended lambdas do not allow.
-template <std::uint32_t kTopBlockMax>
-HLBVH_HD inline void build_serial_top(const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes,
-                                      const TopTask& t) {
-  if constexpr (kTopBlockMax == 0) {
-    build_small_top(v, t.slot, t.begin, t.end);
-  } else {
-    TopBlockBuilder(v, tmp, bin_codes).build(t.slot, t.begin, t.end, t.cbounds);
-  }
-}
 
 }  // namespace hlbvh::pipeline

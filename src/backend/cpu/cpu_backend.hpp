@@ -9,6 +9,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_scan.h>
 #include <tbb/partitioner.h>
@@ -28,7 +29,8 @@ class Backend {
   /// Box arithmetic of the stages' host loops: SSE where the compiler has it.
   using Sweep = core::DefaultSweep;
 
-  /// Clusters per work item when the top level bins large tasks (local bins, then one merge).
+  /// Clusters per work item when the level passes bin large tasks (local bins, then one merge):
+  /// for the backends derived from this one that make the top level by level passes (tests).
   static constexpr std::uint32_t kTopChunk = 256;
   /// Primitives per map call of the prepare pass (a loop whose bounds stay in registers), and
   /// such calls per parallel task.
@@ -49,6 +51,18 @@ class Backend {
   [[nodiscard]] std::uint32_t top_block_size(std::uint32_t clusters) const {
     const auto threads = static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
     return std::clamp<std::uint32_t>(clusters / (4 * threads), 64, kTopBlockMax);
+  }
+  /// Clusters per parallel item where a top task is split by all threads (pipeline/top_tree.hpp).
+  static constexpr std::uint32_t kTopWideChunk = 1024;
+
+  /// The threads the builds may use (the arena's).
+  [[nodiscard]] static std::uint32_t threads() {
+    return static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
+  }
+  /// Runs f() and g(), in parallel where a thread is free.
+  template <class F, class G>
+  void invoke(const F& f, const G& g) {
+    tbb::parallel_invoke(f, g);
   }
 
   template <class T>

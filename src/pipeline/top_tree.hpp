@@ -1,0 +1,163 @@
+// The top level on backends whose threads build top tasks depth-first (kTopBlockMax > 0: the
+// CPU): the tree of the level passes (same bins, boundaries, stable partitions and node numbers,
+// as TopBlockBuilder's node step gives them), made by recursion from the root. A task of more
+// than serial_max clusters makes one node and its two children go on in parallel (be.invoke);
+// one that holds at least a thread's share of all the clusters bins and partitions with every
+// thread. Tasks of at most serial_max clusters are TopBlockBuilder's, in one thread.
+//
+// One level pass costs about ten parallel regions whatever its work: on a scene of 7.7K
+// clusters the first levels took 0.4 ms at 2 threads, more than at one (docs/PERFORMANCE.md,
+// change 79). Here only the nodes that use every thread cost regions, four each.
+// Host only.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/sah_bins.hpp"
+#include "core/sweep_box.hpp"
+#include "pipeline/top_block.hpp"
+#include "pipeline/tree_view.hpp"
+
+namespace hlbvh::pipeline {
+
+template <class B>
+class TopTreeBuilder {
+ public:
+  /// Tasks of at most `serial_max` clusters go to one thread; those of at least `wide_min` are
+  /// split by all threads. `parallel` flags the nodes made here kLevelNode, as finalize and
+  /// the bounds stage expect of the nodes above one-thread tasks.
+  TopTreeBuilder(B& be, const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes, std::uint8_t* parallel,
+                 std::uint32_t serial_max, std::uint32_t wide_min)
+      : be_(be), v_(v), tmp_(tmp), bin_codes_(bin_codes), parallel_(parallel), serial_max_(serial_max),
+        wide_min_(wide_min) {}
+
+  void build(const TopTask& t) {
+    const std::uint32_t k = t.end - t.begin;
+    if (k <= serial_max_) {
+      TopBlockBuilder(v_, tmp_, bin_codes_).build(t.slot, t.begin, t.end, t.cbounds);
+      return;
+    }
+    const TopSplit sp =
+        k >= wide_min_ ? split_wide(t) : TopBlockBuilder(v_, tmp_, bin_codes_).split(t.begin, t.end, t.cbounds);
+    const std::uint32_t id = v_.node_id(sp.mid);
+    v_.link(t.slot, id);
+    v_.tree.node_box[id] = sp.box;
+    parallel_[id] = kLevelNode;  // its subtree record comes from the bounds stage
+    be_.invoke([&] { build(TopTask{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]}); },
+               [&] { build(TopTask{core::child_slot(id, 1), sp.mid, t.end, 0u, sp.cb[1]}); });
+  }
+
+ private:
+  using Sweep = core::DefaultSweep;
+  using SweepBin = core::SweepBin<Sweep>;
+  static constexpr std::uint32_t kChunk = B::kTopWideChunk;
+
+  /// TopBlockBuilder::split with every thread: bins per chunk, merged exactly (min/max and
+  /// counts), the same choice, then a stable partition through tmp by per-chunk left counts.
+  TopSplit split_wide(const TopTask& t) {
+    const std::uint32_t k = t.end - t.begin;
+    const std::uint32_t chunks = (k + kChunk - 1) / kChunk;
+    const int nb = v_.bins;
+    const core::BinFrame frame = core::make_bin_frame(t.cbounds, nb);
+    const std::uint32_t begin = t.begin, end = t.end;
+    auto chunk_end = [=](std::uint32_t c) { return begin + (c + 1) * kChunk < end ? begin + (c + 1) * kChunk : end; };
+
+    // Step: each chunk's bins.
+    std::vector<SweepBin> chunk_bins(static_cast<std::size_t>(chunks) * 3 * nb, SweepBin::empty());
+    be_.for_each(chunks, [&](std::uint32_t c) {
+      SweepBin* set = chunk_bins.data() + static_cast<std::size_t>(c) * 3 * nb;
+      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) {
+        const std::uint32_t cl = v_.perm[p];
+        bin_codes_[p] = core::bin_box(set, nb, frame, Sweep::load(v_.cluster_box[cl]), v_.cluster_prims[cl]);
+      }
+    }, 1);
+    core::Bin bins[3 * core::kMaxBins] = {};  // (a rare step: the zeroing costs nothing)
+    for (int i = 0; i < 3 * nb; ++i) {
+      SweepBin sum = SweepBin::empty();
+      for (std::uint32_t c = 0; c < chunks; ++c) {
+        const SweepBin& b = chunk_bins[static_cast<std::size_t>(c) * 3 * nb + i];
+        sum.box = Sweep::merge(sum.box, b.box);
+        sum.count += b.count;
+      }
+      bins[i] = {Sweep::aabb(sum.box), sum.count};
+    }
+    TopSplit out;
+    const core::BinSplit choice = core::best_bin_split(bins, nb, v_.tree.scale);
+    out.box = core::empty_box();
+    for (int i = 0; i < nb; ++i) out.box = core::merge(out.box, bins[i].box);
+
+    // Step: stable partition: each chunk's lefts counted, scanned, then every cluster written
+    // to its place in tmp, each side's centroid bounds on the way; then back into perm.
+    const bool by_count = !choice.valid;
+    const std::uint32_t* codes = bin_codes_;
+    auto goes_left = [=](std::uint32_t p) {
+      return by_count ? p - begin < k / 2 : core::bin_of(codes[p], choice.axis) <= choice.bin;
+    };
+    std::vector<std::uint32_t> lefts(chunks + 1, 0u);
+    be_.for_each(chunks, [&](std::uint32_t c) {
+      std::uint32_t n = 0;
+      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) n += goes_left(p) ? 1u : 0u;
+      lefts[c + 1] = n;
+    }, 1);
+    for (std::uint32_t c = 0; c < chunks; ++c) lefts[c + 1] += lefts[c];
+    const std::uint32_t nleft = lefts[chunks];
+    std::vector<core::SideBounds<Sweep>> sides(chunks);
+    be_.for_each(chunks, [&](std::uint32_t c) {
+      std::uint32_t l = begin + lefts[c];
+      std::uint32_t r = begin + nleft + (c * kChunk - lefts[c]);
+      core::SideBounds<Sweep> side;
+      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) {
+        const std::uint32_t cl = v_.perm[p];
+        const bool left = goes_left(p);
+        tmp_[left ? l++ : r++] = cl;
+        side.add(left, v_.cluster_centroid[cl]);
+      }
+      sides[c] = side;
+    }, 1);
+    be_.for_each(chunks, [&](std::uint32_t c) {
+      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) v_.perm[p] = tmp_[p];
+    }, 1);
+    core::SideBounds<Sweep> side;
+    for (std::uint32_t c = 0; c < chunks; ++c) {
+      side.left = Sweep::merge(side.left, sides[c].left);
+      side.right = Sweep::merge(side.right, sides[c].right);
+    }
+    out.mid = begin + nleft;
+    out.cb[0] = side.aabb(0);
+    out.cb[1] = side.aabb(1);
+    return out;
+  }
+
+  B& be_;
+  const TopView& v_;
+  std::uint32_t* tmp_;
+  std::uint32_t* bin_codes_;
+  std::uint8_t* parallel_;
+  std::uint32_t serial_max_;
+  std::uint32_t wide_min_;
+};
+
+/// The ids of the nodes flagged kLevelNode under `root`, breadth-first, into `levels` with each
+/// depth's start in `offsets` (the form the level passes leave for the bounds stage and
+/// finalize).
+inline void list_level_nodes(const TreeView& tv, const std::uint8_t* parallel, std::uint32_t root,
+                             std::uint32_t* levels, std::vector<std::uint32_t>& offsets) {
+  offsets.assign(1, 0u);
+  if (!tv.is_top(root) || parallel[root] != kLevelNode) return;
+  std::uint32_t begin = 0, end = 1;
+  levels[0] = root;
+  while (begin < end) {
+    offsets.push_back(end);
+    std::uint32_t next = end;
+    for (std::uint32_t i = begin; i < end; ++i)
+      for (int side = 0; side < 2; ++side) {
+        const std::uint32_t c = tv.children[2 * levels[i] + side];
+        if (tv.is_top(c) && parallel[c] == kLevelNode) levels[next++] = c;
+      }
+    begin = end;
+    end = next;
+  }
+}
+
+}  // namespace hlbvh::pipeline
