@@ -6,8 +6,10 @@
 #include <numeric>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include "backend/cpu/cpu_backend.hpp"
@@ -252,6 +254,42 @@ TEST(BackendQueue, PushEmitsEveryItemExactlyOnce) {
         for (std::uint32_t i = 0; i < n; ++i) ASSERT_EQ(seen[i], (1u << std::min(i % 3, 2u)) - 1) << i;
       }
     });
+  }
+}
+
+/// Blocks of random sizes, each taking a random part of its worst case (or all of it), built on
+/// every thread: the arena's ranges lie inside its capacity and never overlap.
+TEST(BackendBlockArena, RangesAreDisjointAndWithinCapacity) {
+  for (int threads : {1, 2, 4}) {
+    for (bool full : {false, true}) {
+      tbb::task_arena arena(threads);
+      arena.execute([&] {
+        // Clusters of 1 to 64 primitives, a few of 300 to 5000 (regions of their own).
+        std::mt19937 rng(static_cast<std::uint32_t>(threads * 2 + (full ? 1 : 0)));
+        std::vector<std::uint32_t> sizes;
+        std::uint32_t n = 0;
+        while (n < 200000) {
+          const std::uint32_t m = rng() % 50 == 0 ? 300 + rng() % 4700 : 1 + rng() % 64;
+          sizes.push_back(m);
+          n += m;
+        }
+        cpu::BlockArena blocks(n, static_cast<std::uint32_t>(threads));
+        const std::size_t capacity = blocks.capacity();
+        std::vector<std::pair<std::size_t, std::size_t>> ranges(sizes.size());
+        tbb::parallel_for(std::size_t{0}, sizes.size(), [&](std::size_t i) {
+          const std::uint32_t worst = 2 * sizes[i] - 1;
+          const std::uint32_t used = full ? worst : 1 + static_cast<std::uint32_t>(i * 7919 % worst);
+          const std::size_t end = blocks.reserve(worst);
+          ranges[i] = {end - used, end};
+          blocks.commit(end, worst, used);
+        });
+        std::sort(ranges.begin(), ranges.end());
+        for (std::size_t i = 0; i < ranges.size(); ++i) {
+          ASSERT_LE(ranges[i].second, capacity);
+          if (i > 0) ASSERT_LE(ranges[i - 1].second, ranges[i].first) << "overlap at " << i;
+        }
+      });
+    }
   }
 }
 

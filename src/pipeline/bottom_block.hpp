@@ -11,15 +11,18 @@
 //
 // Building right to left makes the depth-first order fall out directly: a node's left subtree is
 // finished just below its right subtree, and the node goes just below both, so the block grows
-// downward from the end of the task's scratch nodes [2 * begin, 2 * end - 1) and its root ends
-// up sub.size nodes below that end. Inner nodes store how far below that end their children
+// downward from an end with the task's worst case, 2 * (end - begin) - 1 nodes, free below it
+// (the backend's arena gives it: backend/cpu/block_arena.hpp), and its root ends up sub.size
+// nodes below that end, where block_at records it. Inner nodes store how far below that end their children
 // are; leaves store their first primitive relative to the task's first sorted slot. finalize
 // copies the block to its place: a child d below the end goes to the root's output index plus
 // sub.size - d, a leaf's first slot moves by the root's first slot (LayoutView::copy_block).
 // Used by backends with kBottomBlock > 0 (the CPU).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "hlbvh/node.hpp"
 #include "core/bits.hpp"
@@ -31,22 +34,28 @@
 
 namespace hlbvh::pipeline {
 
-/// Where a task's block lies in the scratch nodes: it ends at the end of the task's region.
-HLBVH_HD inline std::size_t block_end(std::uint32_t first, std::uint32_t prims) {
-  return 2 * (static_cast<std::size_t>(first) + prims) - 1;
-}
+/// What backends without blocks have for an arena (B::BlockArena where blocks are made).
+struct NoBlockArena {};
+template <class B, class = void>
+struct BlockArenaOf {
+  using type = NoBlockArena;
+};
+template <class B>
+struct BlockArenaOf<B, std::void_t<typename B::BlockArena>> {
+  using type = typename B::BlockArena;
+};
 
-/// Cache lines fetched, from the end down, of a task's block region, codes and boxes.
+/// Cache lines fetched: below where a thread's next block will end, for writing; from the end
+/// down of a task's codes and boxes.
 inline constexpr int kBlockLinesAhead = 16;
 inline constexpr int kCodeLinesAhead = 4;  // 32 codes
 inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 
 /// Fetches what bottom task [begin, end) touches first, while the task before it is built (on
 /// the host; core::prefetch does nothing on a device). Each small task otherwise starts with a
-/// few misses that no instruction count shows (docs/PERFORMANCE.md, changes 76-78):
-/// - the last lines of its block region, for writing: its builder writes there first, going
-///   down, and the write misses filled the store buffer (emit_bottom median 4.64 -> 4.29 ms on
-///   the robot at 2 threads);
+/// few misses that no instruction count shows (docs/PERFORMANCE.md, changes 76-78; the lines
+/// its block is written to first are fetched when the block before it is done, see
+/// build_bottom_block):
 /// - the last lines of its sorted codes and boxes, its first code and its middle one, where
 ///   the binary search for its first split starts: the arrays are a few MB, last walked by
 ///   earlier stages (perf put 24% of the block builder's samples on a leaf's box load;
@@ -56,12 +65,9 @@ inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 ///   boxes, 4 subtrees, 64 flags): robot 3.56 -> 3.33 ms and 3.73 -> 3.57, samurai 2.63 ->
 ///   2.52 and 2.82 -> 2.69 (p10 of 41-51 rounds).
 template <class Key>
-HLBVH_HD inline void prefetch_bottom_task(const TreeView& tv, const Key* codes, const Node* blocks,
-                                          const std::uint8_t* parallel, std::uint32_t begin, std::uint32_t end) {
+HLBVH_HD inline void prefetch_bottom_task(const TreeView& tv, const Key* codes, const std::uint8_t* parallel,
+                                          std::uint32_t begin, std::uint32_t end) {
   const std::size_t n = end - begin;
-  // The block region's first byte up to the first byte of its last node, whose line comes first.
-  const std::size_t region = 2 * std::size_t{begin}, last = block_end(begin, end - begin);
-  core::prefetch_tail(blocks + region, (last - region) * sizeof(Node) + 1, kBlockLinesAhead);
   core::prefetch_tail(codes + begin, n * sizeof(Key), kCodeLinesAhead);
   core::prefetch(codes + begin);
   core::prefetch(codes + begin + n / 2);
@@ -89,10 +95,11 @@ class BlockBuilder {
     int left_bit;  // while pending in build_distinct: the highest differing bit to its left
   };
 
-  /// `block_end` is the task's block_end() in `blocks`; `first` the task's first sorted slot.
+  /// The block ends at node `top` of `blocks`, with room for the task's worst case below it;
+  /// `first` is the task's first sorted slot.
   BlockBuilder(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes, Node* blocks,
-               std::size_t block_end, std::uint32_t first)
-      : tv_(tv), codes_(codes), ids_(ids), boxes_(boxes), end_(blocks + block_end), first_(first) {}
+               std::size_t top, std::uint32_t first)
+      : tv_(tv), codes_(codes), ids_(ids), boxes_(boxes), end_(blocks + top), first_(first) {}
 
   /// Builds [begin, end), whose first split is `split` (as bottom_split gave it, with
   /// `same_point` as it left it). With merging on, by recursion, which stops at the ranges that
@@ -208,21 +215,33 @@ class BlockBuilder {
 /// an id). A task that is cluster `cluster` writes its record into `records` when given, from
 /// registers (the caller reading a returned box back stalled on the block's pending stores).
 /// Out of line, one call per task: inlined into the stage's loop next to its merging twin, it
-/// measured 2M more instructions per robot build.
-template <bool kMerge, class Key>
+/// measured 2M more instructions per robot build. The block goes where `arena` says, and its
+/// root's position among the `blocks` into block_at[root id].
+template <bool kMerge, class Key, class Arena>
 [[gnu::noinline]] void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
-                               Node* blocks, std::uint8_t* parallel, std::uint32_t* external, std::uint32_t slot,
-                               std::uint32_t begin, std::uint32_t end, bool same_point,
-                               const ClusterRecords* records, std::uint32_t cluster) {
+                               Node* blocks, Arena* arena, std::uint32_t* block_at, std::uint8_t* parallel,
+                               std::uint32_t* external, std::uint32_t slot, std::uint32_t begin, std::uint32_t end,
+                               bool same_point, const ClusterRecords* records, std::uint32_t cluster) {
   using Sweep = core::DefaultSweep;
   using Builder = BlockBuilder<Key, kMerge>;
+  const auto worst = 2 * (end - begin) - 1;
+  // The block's root, now `size` nodes below `top`: recorded, and the lines below where the next
+  // block will end fetched for writing (it is built from there down).
+  auto place = [&](std::size_t top, std::uint32_t id, std::uint32_t size) {
+    block_at[id] = static_cast<std::uint32_t>(top - size);
+    const std::size_t next = arena->commit(top, worst, size);
+    const std::size_t from = next > 2 * kBlockLinesAhead ? next - 2 * kBlockLinesAhead : 0;  // 2 nodes a line
+    if (next > 0) core::prefetch_tail(blocks + from, (next - from) * sizeof(Node), kBlockLinesAhead);
+  };
   if (kMerge && merges(tv.merge_size, begin, end)) {
-    Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
+    const std::size_t top = arena->reserve(worst);
+    Builder b(tv, codes, ids, boxes, blocks, top, begin);
     const typename Builder::Part r = b.build_merged(begin, end);
     core::store_ref(slot, begin, tv.children, external);
     tv.node_box[begin] = Sweep::aabb(r.box);
     tv.node_sub[begin] = r.sub;
     parallel[begin] = kBlockRoot;
+    place(top, begin, r.sub.size);
     if (records) records->set<Sweep>(cluster, r.box, end - begin);
     return;
   }
@@ -233,11 +252,13 @@ template <bool kMerge, class Key>
     if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
     return;
   }
-  Builder b(tv, codes, ids, boxes, blocks, block_end(begin, end - begin), begin);
+  const std::size_t top = arena->reserve(worst);
+  Builder b(tv, codes, ids, boxes, blocks, top, begin);
   const typename Builder::Part r = b.build_task(begin, end, split, sp);
   tv.node_box[id] = Sweep::aabb(r.box);
   tv.node_sub[id] = r.sub;
   parallel[id] = kBlockRoot;
+  place(top, id, r.sub.size);
   if (records) records->set<Sweep>(cluster, r.box, end - begin);
 }
 
@@ -245,22 +266,22 @@ template <bool kMerge, class Key>
 /// most `block_max` primitives; returns whether it did. `records`: as build_bottom_block. A
 /// function rather than `if constexpr` in the stage's lambda, which nvcc's extended lambdas do
 /// not allow.
-template <std::uint32_t kBlock, class Key>
+template <std::uint32_t kBlock, class Key, class Arena>
 HLBVH_HD inline bool try_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
-                                      Node* blocks, std::uint8_t* parallel, std::uint32_t* external,
-                                      std::uint32_t slot, std::uint32_t begin, std::uint32_t end, bool same_point,
-                                      std::uint32_t block_max, const ClusterRecords* records,
-                                      std::uint32_t cluster) {
+                                      Node* blocks, Arena* arena, std::uint32_t* block_at, std::uint8_t* parallel,
+                                      std::uint32_t* external, std::uint32_t slot, std::uint32_t begin,
+                                      std::uint32_t end, bool same_point, std::uint32_t block_max,
+                                      const ClusterRecords* records, std::uint32_t cluster) {
   if constexpr (kBlock == 0) {
     return false;
   } else {
     if (end - begin > block_max) return false;
     if (tv.merge_size > 0)
-      build_bottom_block<true>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point,
-                               records, cluster);
+      build_bottom_block<true>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, slot, begin, end,
+                               same_point, records, cluster);
     else
-      build_bottom_block<false>(tv, codes, ids, boxes, blocks, parallel, external, slot, begin, end, same_point,
-                                records, cluster);
+      build_bottom_block<false>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, slot, begin, end,
+                                same_point, records, cluster);
     return true;
   }
 }

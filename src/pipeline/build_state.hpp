@@ -65,6 +65,7 @@ struct BuildState {
   Buf<std::uint32_t> leaf_count; // by first sorted slot of a leaf
   Buf<std::uint32_t> external;   // cluster roots [0, C), then the tree root at C
   Buf<Node> blocks;              // bottom tasks built depth-first (backends with kBottomBlock > 0)
+  Buf<std::uint32_t> block_at;   // by block root id: its position in `blocks`
 
   // the inner nodes of each level, bottom level (by depth below a cluster root) and top level
   Buf<std::uint32_t> bottom_levels;

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <algorithm>
+#include <optional>
 #include <utility>
 
 #include "core/emit.hpp"
@@ -52,11 +53,18 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   const std::uint32_t n = s.n;
   constexpr std::uint32_t kBlock = B::kBottomBlock;
   std::uint32_t block_max = 0;
+  using Arena = typename BlockArenaOf<B>::type;
+  std::optional<Arena> arena_store;
   if constexpr (kBlock > 0) {
-    s.blocks = be.template alloc<Node>(2 * static_cast<std::size_t>(n));
+    // At most 2^30 primitives (build_params.hpp) and 4096 threads: positions fit 32 bits.
+    arena_store.emplace(n, be.threads());
+    s.blocks = be.template alloc<Node>(arena_store->capacity());
+    s.block_at = be.template alloc<std::uint32_t>(n);
     block_max = be.bottom_block_size(n);
   }
+  Arena* arena = arena_store ? &*arena_store : nullptr;
   Node* blocks = s.blocks.data();
+  std::uint32_t* block_at = s.block_at.data();
   auto queue_a = be.template alloc<BottomTask>(n);
   auto queue_b = be.template alloc<BottomTask>(n);
   s.bottom_levels = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(n));
@@ -101,9 +109,9 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
           if (kBlock > 0 && i + 1 < tasks)
-            prefetch_bottom_task(tv, codes, blocks, parallel, in[i + 1].begin, in[i + 1].end);
-          if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, parallel, external, t.slot, t.begin, t.end,
-                                       t.same_point != 0, block_max, first ? &records : nullptr, i))
+            prefetch_bottom_task(tv, codes, parallel, in[i + 1].begin, in[i + 1].end);
+          if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, t.slot,
+                                       t.begin, t.end, t.same_point != 0, block_max, first ? &records : nullptr, i))
             return out;
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);

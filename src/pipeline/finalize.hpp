@@ -35,6 +35,7 @@ struct LayoutView {
   const std::uint32_t* orig;     // input index of each compact primitive (null: identity)
   const std::uint8_t* parallel;  // kLevelNode, kSerialNode or kBlockRoot (bottom_block.hpp)
   const Node* blocks;            // depth-first blocks of the bottom tasks, if the backend makes them
+  const std::uint32_t* block_at; // where in `blocks` each block's root lies, by its node id
 
   HLBVH_HD static Node make_node(const core::Aabb& b, std::uint32_t a, std::uint32_t w) {
     return Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
@@ -115,7 +116,7 @@ struct LayoutView {
     const core::Subtree sub = tree.node_sub[id];
     write_prims(sub.first, sub.prims, offset);
     if (dfs == core::kInvalid) return;  // inside a collapsed top-level subtree: primitives only
-    const Node* src = blocks + (block_end(sub.first, sub.prims) - sub.size);
+    const Node* src = blocks + block_at[id];
     rebase_block_nodes(src, out + dfs, sub.size, dfs + sub.size, offset);
   }
 
@@ -196,8 +197,9 @@ constexpr int serial_walk_stack() {
   return 2 * static_cast<int>((B::kTopBlockMax > kSmallTopTask ? B::kTopBlockMax : kSmallTopTask) + kSerialBottomTask);
 }
 
-/// Copies every block to the place the walk gave its root, in the order the blocks lie in the
-/// scratch nodes, a chunk of node ids at a time: the chunk's block roots are listed first, so
+/// Copies every block to the place the walk gave its root, in the order of the root ids (in
+/// which each thread built its blocks one below the other), a chunk of node ids at a time:
+/// the chunk's block roots are listed first, so
 /// that each block's record and source are fetched a few blocks ahead (a block is a handful of
 /// cache lines, and its record and lines are otherwise dependent misses); the destination takes
 /// streaming stores. Host only: the backends that make blocks are CPU ones.
@@ -210,7 +212,7 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
     const std::uint32_t dfs = lv.place[id].dfs;
     if (dfs == kSkip || dfs == core::kInvalid) return;
     const core::Subtree sub = lv.tree.node_sub[id];
-    const Node* src = lv.blocks + (block_end(sub.first, sub.prims) - sub.size);
+    const Node* src = lv.blocks + lv.block_at[id];
     // 2 nodes a line; the destination is written by streaming stores, which need no fetch.
     for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) core::prefetch(src + j);
   };
@@ -275,7 +277,8 @@ void finalize(B& be, BuildState<B, Key>& s) {
   }
   s.node_place = be.template alloc<NodePlace>(s.node_capacity);
   const LayoutView lv{tree_view(s), s.node_place.data(), out_nodes,
-                      out_prims, s.sorted.data(), s.orig.data(), s.parallel.data(), s.blocks.data()};
+                      out_prims, s.sorted.data(), s.orig.data(), s.parallel.data(), s.blocks.data(),
+                      s.block_at.data()};
 
   // Step: the root is output node 0 and starts at slot 0; if one thread built it, that thread's
   // subtree is visited here.

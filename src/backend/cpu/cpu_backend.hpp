@@ -15,6 +15,7 @@
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
 
+#include "backend/cpu/block_arena.hpp"
 #include "backend/cpu/memory.hpp"
 #include "backend/cpu/sort_codes.hpp"
 #include "core/emit.hpp"
@@ -41,6 +42,8 @@ class Backend {
   /// into output-format blocks (pipeline/bottom_block.hpp): a block's primitives stay in cache.
   /// Large blocks save level passes; enough of them per thread keep the threads balanced.
   static constexpr std::uint32_t kBottomBlock = 1u << 16;
+  /// Where the blocks are built, dense (backend/cpu/block_arena.hpp).
+  using BlockArena = cpu::BlockArena;
   [[nodiscard]] std::uint32_t bottom_block_size(std::uint32_t primitives) const {
     const auto threads = static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
     return std::clamp<std::uint32_t>(primitives / (8 * threads), 4096, kBottomBlock);
