@@ -45,17 +45,15 @@ struct BlockArenaOf<B, std::void_t<typename B::BlockArena>> {
   using type = typename B::BlockArena;
 };
 
-/// Cache lines fetched: below where a thread's next block will end, for writing; from the end
-/// down of a task's codes and boxes.
-inline constexpr int kBlockLinesAhead = 16;
+/// Cache lines fetched, from the end down, of a task's codes and boxes.
 inline constexpr int kCodeLinesAhead = 4;  // 32 codes
 inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 
 /// Fetches what bottom task [begin, end) touches first, while the task before it is built (on
 /// the host; core::prefetch does nothing on a device). Each small task otherwise starts with a
-/// few misses that no instruction count shows (docs/PERFORMANCE.md, changes 76-78; the lines
-/// its block is written to first are fetched when the block before it is done, see
-/// build_bottom_block):
+/// few misses that no instruction count shows (docs/PERFORMANCE.md, changes 76-78; since
+/// change 80 its block goes just below the one its thread built before, lines that need no
+/// fetch of their own):
 /// - the last lines of its sorted codes and boxes, its first code and its middle one, where
 ///   the binary search for its first split starts: the arrays are a few MB, last walked by
 ///   earlier stages (perf put 24% of the block builder's samples on a leaf's box load;
@@ -225,13 +223,10 @@ template <bool kMerge, class Key, class Arena>
   using Sweep = core::DefaultSweep;
   using Builder = BlockBuilder<Key, kMerge>;
   const auto worst = 2 * (end - begin) - 1;
-  // The block's root, now `size` nodes below `top`: recorded, and the lines below where the next
-  // block will end fetched for writing (it is built from there down).
+  // The block's root, now `size` nodes below `top`.
   auto place = [&](std::size_t top, std::uint32_t id, std::uint32_t size) {
     block_at[id] = static_cast<std::uint32_t>(top - size);
-    const std::size_t next = arena->commit(top, worst, size);
-    const std::size_t from = next > 2 * kBlockLinesAhead ? next - 2 * kBlockLinesAhead : 0;  // 2 nodes a line
-    if (next > 0) core::prefetch_tail(blocks + from, (next - from) * sizeof(Node), kBlockLinesAhead);
+    arena->commit(top, worst, size);
   };
   if (kMerge && merges(tv.merge_size, begin, end)) {
     const std::size_t top = arena->reserve(worst);

@@ -49,13 +49,11 @@ class BlockArena {
     return c->end;
   }
 
-  /// The block that ends at `end` (from reserve(worst)) took `used` nodes. Returns where this
-  /// thread's next block will end, or 0 if no chunk of its own holds it.
-  std::size_t commit(std::size_t end, std::uint32_t worst, std::uint32_t used) {
+  /// The block that ends at `end` (from reserve(worst)) took `used` nodes.
+  void commit(std::size_t end, std::uint32_t worst, std::uint32_t used) {
     Cursor* c = cursor();
-    if (worst > small_ || !c) return 0;
+    if (worst > small_ || !c) return;
     c->end = end - used;
-    return c->end;
   }
 
  private:
