@@ -7,11 +7,13 @@
 #include <cstdint>
 #include <cstring>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "core/refs.hpp"
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
+#include "pipeline/top_block.hpp"
 #include "pipeline/top_small.hpp"
 #include "support/reference_ploc.hpp"
 
@@ -223,6 +225,64 @@ TEST(TopSmall, BinIndicesOfTheThreeAxesEqualBinIndex) {
     int got[3];
     core::bin_indices(frame, c, got);
     for (int a = 0; a < 3; ++a) ASSERT_EQ(got[a], core::bin_index(frame, c, a)) << "case " << i << " axis " << a;
+  }
+}
+
+/// The same task built by plain recursion, both children after the node: what TopBlockBuilder's
+/// loop over the larger child must equal.
+void recursive_top(pipeline::TopBlockBuilder& b, const pipeline::TopView& v, std::uint32_t slot, std::uint32_t begin,
+                   std::uint32_t end, const core::Aabb& cb) {
+  if (end - begin == 1) {
+    v.link(slot, v.external[v.perm[begin]]);
+    return;
+  }
+  if (end - begin <= pipeline::kSmallTopTask) {
+    pipeline::build_small_top(v, slot, begin, end);
+    return;
+  }
+  const pipeline::TopSplit sp = b.split(begin, end, cb);
+  const std::uint32_t id = v.node_id(sp.mid);
+  v.link(slot, id);
+  v.tree.node_box[id] = sp.box;
+  recursive_top(b, v, core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
+  recursive_top(b, v, core::child_slot(id, 1), sp.mid, end, sp.cb[1]);
+  v.tree.update(id, false);
+}
+
+/// Random cluster sets, built with chains of 64 (the default) and of 1 to 3 nodes (so that
+/// every call also recurses past its chain): the tree must be the plain recursion's, byte for
+/// byte.
+TEST(TopBlock, LoopOverTheLargerChildBuildsTheRecursiveTree) {
+  std::mt19937 rng(41);
+  for (int trial = 0; trial < 16; ++trial) {
+    const std::uint32_t k = 65u + static_cast<std::uint32_t>(rng() % 1000);
+    const ClusterSet s = random_clusters(k, rng);
+    const int chain = trial % 4 == 0 ? pipeline::TopBlockBuilder::kChain : 1 + trial % 3;
+    auto build = [&](bool loop) {
+      Result r = unbuilt(s);
+      std::vector<std::uint32_t> leaf_count = s.leaf_count, tmp(k), codes(k);
+      const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
+                                    s.sorted_boxes.data(), r.top_left.data(), 0u, core::CostModel{1.0f, 1.0f, 8u},
+                                    kScale};
+      const pipeline::TopView v{tree, r.perm.data(), s.box.data(), s.centroid.data(), s.prims.data(),
+                                r.external.data(), 16};
+      core::Aabb cb = core::empty_box();
+      for (std::uint32_t c = 0; c < k; ++c) cb = core::merge(cb, core::Aabb{s.centroid[c], s.centroid[c]});
+      pipeline::TopBlockBuilder b(v, tmp.data(), codes.data(), chain);
+      if (loop)
+        b.build(core::external_slot(k), 0u, k, cb);
+      else
+        recursive_top(b, v, core::external_slot(k), 0u, k, cb);
+      return r;
+    };
+    const Result got = build(true);
+    const Result want = build(false);
+    ASSERT_TRUE(same_bytes(want.perm, got.perm)) << "trial " << trial << " k " << k << " chain " << chain;
+    ASSERT_TRUE(same_bytes(want.children, got.children)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.external, got.external)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.node_box, got.node_box)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.node_sub, got.node_sub)) << "trial " << trial;
+    ASSERT_TRUE(same_bytes(want.top_left, got.top_left)) << "trial " << trial;
   }
 }
 

@@ -24,31 +24,47 @@ struct TopSplit {
 
 class TopBlockBuilder {
  public:
+  /// Nodes on a path of larger children that one call builds by its loop (below).
+  static constexpr int kChain = 64;
+
   /// `tmp` and `bin_codes` have a slot for every position of the permutation (tasks own
-  /// disjoint ranges).
-  TopBlockBuilder(const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes)
-      : v_(v), tmp_(tmp), bin_codes_(bin_codes) {}
+  /// disjoint ranges). `chain`: at most kChain; less only to test the recursion past a chain.
+  TopBlockBuilder(const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes, int chain = kChain)
+      : v_(v), tmp_(tmp), bin_codes_(bin_codes), chain_(chain < 1 ? 1 : chain > kChain ? kChain : chain) {}
 
   /// Builds the task over permutation positions [begin, end) whose clusters' centroids lie in
-  /// `cbounds` (exact), linking its root into `slot`.
-  void build(std::uint32_t slot, std::uint32_t begin, std::uint32_t end, const core::Aabb& cbounds) {
-    const std::uint32_t k = end - begin;
-    if (k == 1) {
+  /// `cbounds` (exact), linking its root into `slot`. Each node's smaller child is built by
+  /// recursion and the larger one by the loop, so the recursion stays shallow whatever the
+  /// splits (log2(k) deep, plus one level per kChain nodes of a path of larger children); the
+  /// loop's nodes get their subtree records from the deepest up once their subtrees are done.
+  void build(std::uint32_t slot, std::uint32_t begin, std::uint32_t end, core::Aabb cbounds) {
+    std::uint32_t chain[kChain];
+    int depth = 0;
+    while (end - begin > kSmallTopTask && depth < chain_) {
+      const TopSplit sp = split(begin, end, cbounds);
+      const std::uint32_t id = v_.node_id(sp.mid);
+      v_.link(slot, id);
+      v_.tree.node_box[id] = sp.box;
+      chain[depth++] = id;
+      if (sp.mid - begin <= end - sp.mid) {
+        build(core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
+        slot = core::child_slot(id, 1);
+        begin = sp.mid;
+        cbounds = sp.cb[1];
+      } else {
+        build(core::child_slot(id, 1), sp.mid, end, sp.cb[1]);
+        slot = core::child_slot(id, 0);
+        end = sp.mid;
+        cbounds = sp.cb[0];
+      }
+    }
+    if (end - begin > kSmallTopTask)
+      build(slot, begin, end, cbounds);  // the rest of a path longer than the chain
+    else if (end - begin == 1)
       v_.link(slot, v_.external[v_.perm[begin]]);
-      return;
-    }
-    if (k <= kSmallTopTask) {
+    else
       build_small_top(v_, slot, begin, end);
-      return;
-    }
-    // The node, its children, then its subtree from theirs.
-    const TopSplit sp = split(begin, end, cbounds);
-    const std::uint32_t id = v_.node_id(sp.mid);
-    v_.link(slot, id);
-    v_.tree.node_box[id] = sp.box;
-    build(core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
-    build(core::child_slot(id, 1), sp.mid, end, sp.cb[1]);
-    v_.tree.update(id, false);
+    while (depth > 0) v_.tree.update(chain[--depth], false);
   }
 
   /// The binned SAH node over positions [begin, end) (at least two), its positions partitioned.
@@ -110,6 +126,7 @@ class TopBlockBuilder {
   const TopView& v_;
   std::uint32_t* tmp_;
   std::uint32_t* bin_codes_;
+  int chain_;
 };
 
 }  // namespace hlbvh::pipeline

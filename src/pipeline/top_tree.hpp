@@ -1,9 +1,10 @@
 // The top level on backends whose threads build top tasks depth-first (kTopBlockMax > 0: the
 // CPU): the tree of the level passes (same bins, boundaries, stable partitions and node numbers,
-// as TopBlockBuilder's node step gives them), made by recursion from the root. A task of more
-// than serial_max clusters makes one node and its two children go on in parallel (be.invoke);
-// one that holds at least a thread's share of all the clusters bins and partitions with every
-// thread. Tasks of at most serial_max clusters are TopBlockBuilder's, in one thread.
+// as TopBlockBuilder's node step gives them), made from the root down. A task of more than
+// serial_max clusters makes one node; its smaller child goes to a parallel task and this
+// thread goes on with the larger, so that the recursion is at most log2(C) deep whatever the
+// splits. A task that holds at least a thread's share of all the clusters bins and partitions
+// with every thread. Tasks of at most serial_max clusters are TopBlockBuilder's, in one thread.
 //
 // One level pass costs about ten parallel regions whatever its work: on a scene of 7.7K
 // clusters the first levels took 0.4 ms at 2 threads, more than at one (docs/PERFORMANCE.md,
@@ -32,20 +33,30 @@ class TopTreeBuilder {
       : be_(be), v_(v), tmp_(tmp), bin_codes_(bin_codes), parallel_(parallel), serial_max_(serial_max),
         wide_min_(wide_min) {}
 
-  void build(const TopTask& t) {
-    const std::uint32_t k = t.end - t.begin;
-    if (k <= serial_max_) {
+  void build(TopTask t) {
+    typename B::TaskGroup smaller;
+    try {
+      while (t.end - t.begin > serial_max_) {
+        const TopSplit sp = t.end - t.begin >= wide_min_
+                                ? split_wide(t)
+                                : TopBlockBuilder(v_, tmp_, bin_codes_).split(t.begin, t.end, t.cbounds);
+        const std::uint32_t id = v_.node_id(sp.mid);
+        v_.link(t.slot, id);
+        v_.tree.node_box[id] = sp.box;
+        parallel_[id] = kLevelNode;  // its subtree record comes from the bounds stage
+        const TopTask left{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]};
+        const TopTask right{core::child_slot(id, 1), sp.mid, t.end, 0u, sp.cb[1]};
+        const bool left_smaller = sp.mid - t.begin <= t.end - sp.mid;
+        smaller.run([this, task = left_smaller ? left : right] { build(task); });
+        t = left_smaller ? right : left;
+      }
       TopBlockBuilder(v_, tmp_, bin_codes_).build(t.slot, t.begin, t.end, t.cbounds);
-      return;
+    } catch (...) {
+      smaller.cancel();
+      smaller.wait();
+      throw;
     }
-    const TopSplit sp =
-        k >= wide_min_ ? split_wide(t) : TopBlockBuilder(v_, tmp_, bin_codes_).split(t.begin, t.end, t.cbounds);
-    const std::uint32_t id = v_.node_id(sp.mid);
-    v_.link(t.slot, id);
-    v_.tree.node_box[id] = sp.box;
-    parallel_[id] = kLevelNode;  // its subtree record comes from the bounds stage
-    be_.invoke([&] { build(TopTask{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]}); },
-               [&] { build(TopTask{core::child_slot(id, 1), sp.mid, t.end, 0u, sp.cb[1]}); });
+    smaller.wait();
   }
 
  private:

@@ -9,10 +9,10 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_scan.h>
 #include <tbb/partitioner.h>
+#include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
 #include "backend/cpu/block_arena.hpp"
@@ -62,11 +62,8 @@ class Backend {
   [[nodiscard]] static std::uint32_t threads() {
     return static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
   }
-  /// Runs f() and g(), in parallel where a thread is free.
-  template <class F, class G>
-  void invoke(const F& f, const G& g) {
-    tbb::parallel_invoke(f, g);
-  }
+  /// Tasks run in parallel with their caller until it waits for them (run, wait, cancel).
+  using TaskGroup = tbb::task_group;
 
   template <class T>
   [[nodiscard]] Buffer<T> alloc(std::size_t n) {
