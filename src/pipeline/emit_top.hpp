@@ -116,7 +116,6 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   auto tmp = be.template alloc<std::uint32_t>(C);
   // The bins of each position, kept by the binning for the partition.
   auto bin_codes = be.template alloc<std::uint32_t>(C);
-  s.top_levels = be.template alloc<std::uint32_t>(C);
   const TopView v{tree_view(s),       perm.data(),       s.cluster_box.data(), s.cluster_centroid.data(),
                   s.cluster_prims.data(), s.external.data(), nb};
   std::uint32_t* pm = perm.data();
@@ -132,11 +131,10 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   if constexpr (B::kTopBlockMax > 0) {
     // Backends whose threads build top tasks depth-first (the CPU): the same tree by recursion
-    // (top_tree.hpp), the nodes above the one-thread tasks listed by depth for the later stages.
+    // (top_tree.hpp), subtree records included; no level lists (top_level_offsets stays empty).
     const std::uint32_t wide_min = std::max(serial_max + 1, C / be.threads());
     TopTreeBuilder<B>(be, v, tmp.data(), bin_codes.data(), s.parallel.data(), serial_max, wide_min).build(root_task);
     s.root = be.read(s.external.data() + C);
-    list_level_nodes(v.tree, s.parallel.data(), s.root, s.top_levels.data(), s.top_level_offsets);
     return;
   }
 
@@ -144,6 +142,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   // thread, so the host reads one counter per level.
   auto queue_a = be.template alloc<TopTask>(C);
   auto queue_b = be.template alloc<TopTask>(C);
+  s.top_levels = be.template alloc<std::uint32_t>(C);
   be.write(queue_a.data(), root_task);
   TopTask* cur = queue_a.data();
   TopTask* next = queue_b.data();

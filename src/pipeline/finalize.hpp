@@ -1,6 +1,7 @@
-// Stage 8, finalize: the depth-first layout, top-down level by level. Every node learns its
-// output index and its first primitive slot from its parent; subtree sizes and primitive counts
-// (from the bounds stage) give the children theirs. The layout depends only on the tree, never on
+// Stage 8, finalize: the depth-first layout, top-down level by level (on the CPU the top
+// level's upper nodes by a walk of their own, walk_top_tree). Every node learns its output
+// index and its first primitive slot from its parent; subtree sizes and primitive counts (from
+// the bounds stage) give the children theirs. The layout depends only on the tree, never on
 // the order in which work queues were filled, so the bytes are the same on every run.
 #pragma once
 
@@ -261,6 +262,38 @@ void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* lev
   }
 }
 
+/// The top nodes that TopTreeBuilder flagged kLevelNode, from `id` (one of them, placed) down,
+/// on backends that build the top that way: each visited, then the one-thread subtrees below
+/// it; of two such children the smaller goes to a parallel task and the walk goes on with the
+/// larger (a walk at most log2 deep, with no parallel region per depth).
+template <class B>
+void walk_top_tree(const LayoutView& lv, std::uint32_t id) {
+  typename B::TaskGroup smaller;
+  try {
+    for (;;) {
+      if (lv.visit(id) || lv.tree.is_top(id)) lv.template visit_serial_children<serial_walk_stack<B>()>(id);
+      std::uint32_t next[2];
+      int k = 0;
+      for (int side = 0; side < 2; ++side) {
+        const std::uint32_t c = lv.tree.children[2 * id + side];
+        if (lv.tree.is_top(c) && lv.parallel[c] == kLevelNode) next[k++] = c;
+      }
+      if (k == 0) break;
+      if (k == 2) {
+        const bool first_smaller = lv.tree.node_sub[next[0]].size <= lv.tree.node_sub[next[1]].size;
+        smaller.run([&lv, c = next[first_smaller ? 0 : 1]] { walk_top_tree<B>(lv, c); });
+        next[0] = next[first_smaller ? 1 : 0];
+      }
+      id = next[0];
+    }
+  } catch (...) {
+    smaller.cancel();
+    smaller.wait();
+    throw;
+  }
+  smaller.wait();
+}
+
 template <class B, class Key>
 void finalize(B& be, BuildState<B, Key>& s) {
   const std::uint32_t root = s.root;
@@ -289,7 +322,11 @@ void finalize(B& be, BuildState<B, Key>& s) {
       lv.template visit_serial_children<serial_walk_stack<B>()>(root);
   });
   // Step: the top level, then the bottom level, each from its first level down.
-  visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets, 1);
+  if constexpr (B::kTopBlockMax > 0) {
+    if (!serial_root && !core::is_leaf_ref(root)) walk_top_tree<B>(lv, root);
+  } else {
+    visit_levels_top_down(be, lv, s.top_levels.data(), s.top_level_offsets, 1);
+  }
   visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets, 16);
   // Step: the blocks (backends that make them: the CPU).
   if constexpr (B::kBottomBlock > 0) copy_blocks(be, lv, s.parallel.data());

@@ -8,7 +8,9 @@
 //
 // One level pass costs about ten parallel regions whatever its work: on a scene of 7.7K
 // clusters the first levels took 0.4 ms at 2 threads, more than at one (docs/PERFORMANCE.md,
-// change 79). Here only the nodes that use every thread cost regions, four each.
+// change 79). Here only the nodes that use every thread cost regions, four each. Each node's
+// subtree record is made once its children's are (the bounds stage has nothing left to do),
+// and finalize walks these nodes the same way (walk_top_tree in finalize.hpp).
 // Host only.
 #pragma once
 
@@ -26,8 +28,8 @@ template <class B>
 class TopTreeBuilder {
  public:
   /// Tasks of at most `serial_max` clusters go to one thread; those of at least `wide_min` are
-  /// split by all threads. `parallel` flags the nodes made here kLevelNode, as finalize and
-  /// the bounds stage expect of the nodes above one-thread tasks.
+  /// split by all threads. `parallel` flags the nodes made here kLevelNode: finalize walks
+  /// them apart from the one-thread subtrees below.
   TopTreeBuilder(B& be, const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes, std::uint8_t* parallel,
                  std::uint32_t serial_max, std::uint32_t wide_min)
       : be_(be), v_(v), tmp_(tmp), bin_codes_(bin_codes), parallel_(parallel), serial_max_(serial_max),
@@ -35,6 +37,7 @@ class TopTreeBuilder {
 
   void build(TopTask t) {
     typename B::TaskGroup smaller;
+    std::vector<std::uint32_t> path;  // the nodes made here, each the parent of the next
     try {
       while (t.end - t.begin > serial_max_) {
         const TopSplit sp = t.end - t.begin >= wide_min_
@@ -43,7 +46,8 @@ class TopTreeBuilder {
         const std::uint32_t id = v_.node_id(sp.mid);
         v_.link(t.slot, id);
         v_.tree.node_box[id] = sp.box;
-        parallel_[id] = kLevelNode;  // its subtree record comes from the bounds stage
+        parallel_[id] = kLevelNode;
+        path.push_back(id);
         const TopTask left{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]};
         const TopTask right{core::child_slot(id, 1), sp.mid, t.end, 0u, sp.cb[1]};
         const bool left_smaller = sp.mid - t.begin <= t.end - sp.mid;
@@ -57,6 +61,7 @@ class TopTreeBuilder {
       throw;
     }
     smaller.wait();
+    for (std::size_t i = path.size(); i-- > 0;) v_.tree.update(path[i], false);
   }
 
  private:
@@ -148,27 +153,5 @@ class TopTreeBuilder {
   std::uint32_t serial_max_;
   std::uint32_t wide_min_;
 };
-
-/// The ids of the nodes flagged kLevelNode under `root`, breadth-first, into `levels` with each
-/// depth's start in `offsets` (the form the level passes leave for the bounds stage and
-/// finalize).
-inline void list_level_nodes(const TreeView& tv, const std::uint8_t* parallel, std::uint32_t root,
-                             std::uint32_t* levels, std::vector<std::uint32_t>& offsets) {
-  offsets.assign(1, 0u);
-  if (!tv.is_top(root) || parallel[root] != kLevelNode) return;
-  std::uint32_t begin = 0, end = 1;
-  levels[0] = root;
-  while (begin < end) {
-    offsets.push_back(end);
-    std::uint32_t next = end;
-    for (std::uint32_t i = begin; i < end; ++i)
-      for (int side = 0; side < 2; ++side) {
-        const std::uint32_t c = tv.children[2 * levels[i] + side];
-        if (tv.is_top(c) && parallel[c] == kLevelNode) levels[next++] = c;
-      }
-    begin = end;
-    end = next;
-  }
-}
 
 }  // namespace hlbvh::pipeline
