@@ -268,28 +268,22 @@ void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* lev
 /// larger (a walk at most log2 deep, with no parallel region per depth).
 template <class B>
 void walk_top_tree(const LayoutView& lv, std::uint32_t id) {
-  typename B::TaskGroup smaller;
-  try {
-    for (;;) {
-      if (lv.visit(id) || lv.tree.is_top(id)) lv.template visit_serial_children<serial_walk_stack<B>()>(id);
-      std::uint32_t next[2];
-      int k = 0;
-      for (int side = 0; side < 2; ++side) {
-        const std::uint32_t c = lv.tree.children[2 * id + side];
-        if (lv.tree.is_top(c) && lv.parallel[c] == kLevelNode) next[k++] = c;
-      }
-      if (k == 0) break;
-      if (k == 2) {
-        const bool first_smaller = lv.tree.node_sub[next[0]].size <= lv.tree.node_sub[next[1]].size;
-        smaller.run([&lv, c = next[first_smaller ? 0 : 1]] { walk_top_tree<B>(lv, c); });
-        next[0] = next[first_smaller ? 1 : 0];
-      }
-      id = next[0];
+  typename B::TaskGroup smaller;  // should a visit throw, its destructor cancels and waits
+  for (;;) {
+    if (lv.visit(id) || lv.tree.is_top(id)) lv.template visit_serial_children<serial_walk_stack<B>()>(id);
+    std::uint32_t next[2];
+    int k = 0;
+    for (int side = 0; side < 2; ++side) {
+      const std::uint32_t c = lv.tree.children[2 * id + side];
+      if (lv.tree.is_top(c) && lv.parallel[c] == kLevelNode) next[k++] = c;
     }
-  } catch (...) {
-    smaller.cancel();
-    smaller.wait();
-    throw;
+    if (k == 0) break;
+    if (k == 2) {
+      const bool first_smaller = lv.tree.node_sub[next[0]].size <= lv.tree.node_sub[next[1]].size;
+      smaller.run([&lv, c = next[first_smaller ? 0 : 1]] { walk_top_tree<B>(lv, c); });
+      next[0] = next[first_smaller ? 1 : 0];
+    }
+    id = next[0];
   }
   smaller.wait();
 }

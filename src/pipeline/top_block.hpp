@@ -22,6 +22,28 @@ struct TopSplit {
   core::Aabb cb[2];
 };
 
+/// A node's boundary as the binning chose it: the node's box (the bins' union) and which of
+/// the task's positions go left.
+struct TopChoice {
+  core::BinSplit split;
+  core::Aabb box;
+  std::uint32_t begin, k;  // the task's first position and size
+
+  /// Whether position q, binned into `code` (core::pack_bins), goes left: by its bin, or by
+  /// count where no boundary separates anything (as the level pass).
+  [[nodiscard]] bool left(std::uint32_t q, std::uint32_t code) const {
+    return split.valid ? core::bin_of(code, split.axis) <= split.bin : q - begin < k / 2;
+  }
+};
+
+/// The choice from a task's 3 * nb merged bins.
+inline TopChoice choose_top_split(const core::Bin* bins, int nb, core::AreaScale scale, std::uint32_t begin,
+                                  std::uint32_t k) {
+  TopChoice c{core::best_bin_split(bins, nb, scale), core::empty_box(), begin, k};
+  for (int i = 0; i < nb; ++i) c.box = core::merge(c.box, bins[i].box);
+  return c;
+}
+
 class TopBlockBuilder {
  public:
   /// Nodes on a path of larger children that one call builds by its loop (below).
@@ -95,19 +117,15 @@ class TopBlockBuilder {
     core::Bin bins[3 * core::kMaxBins];
     for (int i = 0; i < 3 * nb; ++i)
       bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
-    TopSplit out;
-    const core::BinSplit choice = core::best_bin_split(bins, nb, v_.tree.scale);
-    out.box = core::empty_box();
-    for (int i = 0; i < nb; ++i) out.box = core::merge(out.box, bins[i].box);
+    const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
 
     // Step: stable partition in one pass: lefts move down in place (never past their reader),
     // rights wait in tmp; each side's centroid bounds on the way.
-    const bool by_count = !choice.valid;  // no useful boundary: by count, as the level pass
     core::SideBounds<Sweep> side_cb;
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t q = begin; q < end; ++q) {
       const std::uint32_t c = v_.perm[q];
-      const bool left = by_count ? q - begin < k / 2 : core::bin_of(bin_codes_[q], choice.axis) <= choice.bin;
+      const bool left = choice.left(q, bin_codes_[q]);
       if (left)
         v_.perm[begin + l++] = c;
       else
@@ -115,10 +133,7 @@ class TopBlockBuilder {
       side_cb.add(left, v_.cluster_centroid[c]);
     }
     for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + l + j] = tmp_[begin + j];
-    out.mid = begin + l;
-    out.cb[0] = side_cb.aabb(0);
-    out.cb[1] = side_cb.aabb(1);
-    return out;
+    return {begin + l, choice.box, {side_cb.aabb(0), side_cb.aabb(1)}};
   }
 
  private:

@@ -36,30 +36,25 @@ class TopTreeBuilder {
         wide_min_(wide_min) {}
 
   void build(TopTask t) {
+    // Should a split throw, the group's destructor cancels and waits for the tasks it runs.
     typename B::TaskGroup smaller;
     std::vector<std::uint32_t> path;  // the nodes made here, each the parent of the next
-    try {
-      while (t.end - t.begin > serial_max_) {
-        const TopSplit sp = t.end - t.begin >= wide_min_
-                                ? split_wide(t)
-                                : TopBlockBuilder(v_, tmp_, bin_codes_).split(t.begin, t.end, t.cbounds);
-        const std::uint32_t id = v_.node_id(sp.mid);
-        v_.link(t.slot, id);
-        v_.tree.node_box[id] = sp.box;
-        parallel_[id] = kLevelNode;
-        path.push_back(id);
-        const TopTask left{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]};
-        const TopTask right{core::child_slot(id, 1), sp.mid, t.end, 0u, sp.cb[1]};
-        const bool left_smaller = sp.mid - t.begin <= t.end - sp.mid;
-        smaller.run([this, task = left_smaller ? left : right] { build(task); });
-        t = left_smaller ? right : left;
-      }
-      TopBlockBuilder(v_, tmp_, bin_codes_).build(t.slot, t.begin, t.end, t.cbounds);
-    } catch (...) {
-      smaller.cancel();
-      smaller.wait();
-      throw;
+    while (t.end - t.begin > serial_max_) {
+      const TopSplit sp = t.end - t.begin >= wide_min_
+                              ? split_wide(t)
+                              : TopBlockBuilder(v_, tmp_, bin_codes_).split(t.begin, t.end, t.cbounds);
+      const std::uint32_t id = v_.node_id(sp.mid);
+      v_.link(t.slot, id);
+      v_.tree.node_box[id] = sp.box;
+      parallel_[id] = kLevelNode;
+      path.push_back(id);
+      const TopTask left{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]};
+      const TopTask right{core::child_slot(id, 1), sp.mid, t.end, 0u, sp.cb[1]};
+      const bool left_smaller = sp.mid - t.begin <= t.end - sp.mid;
+      smaller.run([this, task = left_smaller ? left : right] { build(task); });
+      t = left_smaller ? right : left;
     }
+    TopBlockBuilder(v_, tmp_, bin_codes_).build(t.slot, t.begin, t.end, t.cbounds);
     smaller.wait();
     for (std::size_t i = path.size(); i-- > 0;) v_.tree.update(path[i], false);
   }
@@ -98,18 +93,12 @@ class TopTreeBuilder {
       }
       bins[i] = {Sweep::aabb(sum.box), sum.count};
     }
-    TopSplit out;
-    const core::BinSplit choice = core::best_bin_split(bins, nb, v_.tree.scale);
-    out.box = core::empty_box();
-    for (int i = 0; i < nb; ++i) out.box = core::merge(out.box, bins[i].box);
+    const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
 
     // Step: stable partition: each chunk's lefts counted, scanned, then every cluster written
     // to its place in tmp, each side's centroid bounds on the way; then back into perm.
-    const bool by_count = !choice.valid;
     const std::uint32_t* codes = bin_codes_;
-    auto goes_left = [=](std::uint32_t p) {
-      return by_count ? p - begin < k / 2 : core::bin_of(codes[p], choice.axis) <= choice.bin;
-    };
+    auto goes_left = [=](std::uint32_t p) { return choice.left(p, codes[p]); };
     std::vector<std::uint32_t> lefts(chunks + 1, 0u);
     be_.for_each(chunks, [&](std::uint32_t c) {
       std::uint32_t n = 0;
@@ -139,10 +128,7 @@ class TopTreeBuilder {
       side.left = Sweep::merge(side.left, sides[c].left);
       side.right = Sweep::merge(side.right, sides[c].right);
     }
-    out.mid = begin + nleft;
-    out.cb[0] = side.aabb(0);
-    out.cb[1] = side.aabb(1);
-    return out;
+    return {begin + nleft, choice.box, {side.aabb(0), side.aabb(1)}};
   }
 
   B& be_;

@@ -45,15 +45,13 @@ class Backend {
   /// Where the blocks are built, dense (backend/cpu/block_arena.hpp).
   using BlockArena = cpu::BlockArena;
   [[nodiscard]] std::uint32_t bottom_block_size(std::uint32_t primitives) const {
-    const auto threads = static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
-    return std::clamp<std::uint32_t>(primitives / (8 * threads), 4096, kBottomBlock);
+    return std::clamp<std::uint32_t>(primitives / (8 * threads()), 4096, kBottomBlock);
   }
   /// Top-level tasks of at most top_block_size() clusters are built depth-first by one thread
   /// (pipeline/top_block.hpp); the level passes are only for the widest levels above them.
   static constexpr std::uint32_t kTopBlockMax = 4096;
   [[nodiscard]] std::uint32_t top_block_size(std::uint32_t clusters) const {
-    const auto threads = static_cast<std::uint32_t>(tbb::this_task_arena::max_concurrency());
-    return std::clamp<std::uint32_t>(clusters / (4 * threads), 64, kTopBlockMax);
+    return std::clamp<std::uint32_t>(clusters / (4 * threads()), 64, kTopBlockMax);
   }
   /// Clusters per parallel item where a top task is split by all threads (pipeline/top_tree.hpp).
   static constexpr std::uint32_t kTopWideChunk = 1024;
