@@ -58,22 +58,23 @@ inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 ///   the binary search for its first split starts: the arrays are a few MB, last walked by
 ///   earlier stages (perf put 24% of the block builder's samples on a leaf's box load;
 ///   emit_bottom at 2 threads, p10 of 41 rounds: samurai 3.01 -> 2.75 ms, robot 4.71 -> 4.01);
-/// - for writing, its root's box, subtree and flag (node split - 1, for a split it has yet to
-///   find), at the range's middle, where a small task's root most often lies (a line holds 2-3
-///   boxes, 4 subtrees, 64 flags): robot 3.56 -> 3.33 ms and 3.73 -> 3.57, samurai 2.63 ->
-///   2.52 and 2.82 -> 2.69 (p10 of 41-51 rounds).
+/// - for writing, its root's box, subtree and flag: node `root` (a cluster's own id, or, where
+///   the root is node split - 1 for a split yet to be found, the range's middle, where a small
+///   task's root most often lies; a line holds 2-3 boxes, 4 subtrees, 64 flags): robot 3.56 ->
+///   3.33 ms and 3.73 -> 3.57, samurai 2.63 -> 2.52 and 2.82 -> 2.69 (p10 of 41-51 rounds,
+///   before the clusters had ids of their own).
 template <class Key>
 HLBVH_HD inline void prefetch_bottom_task(const TreeView& tv, const Key* codes, const std::uint8_t* parallel,
-                                          std::uint32_t begin, std::uint32_t end) {
+                                          std::uint32_t begin, std::uint32_t end, std::uint32_t root) {
   const std::size_t n = end - begin;
   core::prefetch_tail(codes + begin, n * sizeof(Key), kCodeLinesAhead);
   core::prefetch(codes + begin);
   core::prefetch(codes + begin + n / 2);
   core::prefetch_tail(tv.sorted_boxes + begin, n * sizeof(core::Aabb), kBoxLinesAhead);
-  const std::uint32_t mid = begin + (end - begin) / 2;
-  core::prefetch(tv.node_box + mid);
-  core::prefetch(tv.node_sub + mid);
-  core::prefetch(parallel + mid);
+  const std::uint32_t id = root != core::kInvalid ? root : begin + (end - begin) / 2;
+  core::prefetch(tv.node_box + id);
+  core::prefetch(tv.node_sub + id);
+  core::prefetch(parallel + id);
 }
 
 /// `kMerge`: the build merges small ranges (bottom_merge.hpp, TreeView::merge_size > 0). A
@@ -207,10 +208,11 @@ class BlockBuilder {
   std::uint32_t cursor_ = 0;  // the lowest position written (0: the end, nothing yet)
 };
 
-/// Builds a task as a block. The task's root is node split - 1 as in the breadth-first path,
-/// holding the box and subtree its parent reads; a root that is one leaf is linked as a leaf.
-/// A task that merges as a whole has node `begin` for its root (no other node of its range has
-/// an id). A task that is cluster `cluster` writes its record into `records` when given, from
+/// Builds a task as a block. The task's root is node `root` when given (a cluster's own id,
+/// BuildState::root_base), else node split - 1 as in the breadth-first path, holding the box and
+/// subtree its parent reads; a root that is one leaf is linked as a leaf. A task that merges as
+/// a whole has node `begin` for its root unless given one (no other node of its range has an
+/// id). A task that is cluster `cluster` writes its record into `records` when given, from
 /// registers (the caller reading a returned box back stalled on the block's pending stores).
 /// Out of line, one call per task: inlined into the stage's loop next to its merging twin, it
 /// measured 2M more instructions per robot build. The block goes where `arena` says, and its
@@ -219,7 +221,8 @@ template <bool kMerge, class Key, class Arena>
 [[gnu::noinline]] void build_bottom_block(const TreeView& tv, const Key* codes, std::uint32_t* ids, core::Aabb* boxes,
                                Node* blocks, Arena* arena, std::uint32_t* block_at, std::uint8_t* parallel,
                                std::uint32_t* external, std::uint32_t slot, std::uint32_t begin, std::uint32_t end,
-                               bool same_point, const ClusterRecords* records, std::uint32_t cluster) {
+                               bool same_point, const ClusterRecords* records, std::uint32_t cluster,
+                               std::uint32_t root) {
   using Sweep = core::DefaultSweep;
   using Builder = BlockBuilder<Key, kMerge>;
   const auto worst = 2 * (end - begin) - 1;
@@ -232,20 +235,25 @@ template <bool kMerge, class Key, class Arena>
     const std::size_t top = arena->reserve(worst);
     Builder b(tv, codes, ids, boxes, blocks, top, begin);
     const typename Builder::Part r = b.build_merged(begin, end);
-    core::store_ref(slot, begin, tv.children, external);
-    tv.node_box[begin] = Sweep::aabb(r.box);
-    tv.node_sub[begin] = r.sub;
-    parallel[begin] = kBlockRoot;
-    place(top, begin, r.sub.size);
+    const std::uint32_t id = root != core::kInvalid ? root : begin;
+    core::store_ref(slot, id, tv.children, external);
+    tv.node_box[id] = Sweep::aabb(r.box);
+    tv.node_sub[id] = r.sub;
+    parallel[id] = kBlockRoot;
+    place(top, id, r.sub.size);
     if (records) records->set<Sweep>(cluster, r.box, end - begin);
     return;
   }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
-  const std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
+  std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
   if (id == core::kInvalid) {
     if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
     return;
+  }
+  if (root != core::kInvalid) {
+    id = root;
+    core::store_ref(slot, id, tv.children, external);
   }
   const std::size_t top = arena->reserve(worst);
   Builder b(tv, codes, ids, boxes, blocks, top, begin);
@@ -258,7 +266,7 @@ template <bool kMerge, class Key, class Arena>
 }
 
 /// Builds the task as a block when the backend makes blocks (kBlock > 0) and the task has at
-/// most `block_max` primitives; returns whether it did. `records`: as build_bottom_block. A
+/// most `block_max` primitives; returns whether it did. `records`, `root`: as build_bottom_block. A
 /// function rather than `if constexpr` in the stage's lambda, which nvcc's extended lambdas do
 /// not allow.
 template <std::uint32_t kBlock, class Key, class Arena>
@@ -266,17 +274,17 @@ HLBVH_HD inline bool try_bottom_block(const TreeView& tv, const Key* codes, std:
                                       Node* blocks, Arena* arena, std::uint32_t* block_at, std::uint8_t* parallel,
                                       std::uint32_t* external, std::uint32_t slot, std::uint32_t begin,
                                       std::uint32_t end, bool same_point, std::uint32_t block_max,
-                                      const ClusterRecords* records, std::uint32_t cluster) {
+                                      const ClusterRecords* records, std::uint32_t cluster, std::uint32_t root) {
   if constexpr (kBlock == 0) {
     return false;
   } else {
     if (end - begin > block_max) return false;
     if (tv.merge_size > 0)
       build_bottom_block<true>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, slot, begin, end,
-                               same_point, records, cluster);
+                               same_point, records, cluster, root);
     else
       build_bottom_block<false>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, slot, begin, end,
-                                same_point, records, cluster);
+                                same_point, records, cluster, root);
     return true;
   }
 }

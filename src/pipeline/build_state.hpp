@@ -54,7 +54,10 @@ struct BuildState {
   int cluster_bits = 0;  // of the clusters' key, extra bits included (find_clusters)
   Buf<std::uint32_t> cluster_begin;
 
-  // nodes: bottom inner nodes are [0, n - 1), top inner nodes [top_base, top_base + C - 1)
+  // nodes: bottom inner nodes are [0, n - 1); on backends that make blocks, the block root of
+  // cluster c (when its first-level task is one block) is node root_base + c, [n - 1, n - 1 + C);
+  // top inner nodes are [top_base, top_base + C - 1)
+  std::uint32_t root_base = 0;
   std::uint32_t top_base = 0;
   std::uint32_t node_capacity = 0;
   Buf<std::uint32_t> children;   // two references per inner node (core/refs.hpp)
@@ -65,7 +68,7 @@ struct BuildState {
   Buf<std::uint32_t> leaf_count; // by first sorted slot of a leaf
   Buf<std::uint32_t> external;   // cluster roots [0, C), then the tree root at C
   Buf<Node> blocks;              // bottom tasks built depth-first (backends with kBottomBlock > 0)
-  Buf<std::uint32_t> block_at;   // by block root id: its position in `blocks`
+  Buf<std::uint32_t> block_at;   // by block root id (below top_base): its position in `blocks`
 
   // the inner nodes of each level, bottom level (by depth below a cluster root) and top level
   Buf<std::uint32_t> bottom_levels;

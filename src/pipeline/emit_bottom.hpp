@@ -32,8 +32,12 @@ struct BottomTask {
 template <class B, class Key>
 void allocate_nodes(B& be, BuildState<B, Key>& s) {
   const std::uint32_t n = s.n, c = s.num_clusters;
-  s.top_base = n - 1;
-  s.node_capacity = (n - 1) + (c - 1);
+  // Backends that make blocks give each cluster an id of its own for the root of its block:
+  // the records of the roots lie dense, in cluster order, instead of one to a cache line among
+  // the bottom node ids (which the blocks' inner nodes do not use).
+  s.root_base = n - 1;
+  s.top_base = s.root_base + (B::kBottomBlock > 0 ? c : 0u);
+  s.node_capacity = s.top_base + (c - 1);
   s.children = be.template alloc<std::uint32_t>(2 * static_cast<std::size_t>(s.node_capacity));
   s.node_box = be.template alloc<core::Aabb>(s.node_capacity);
   s.node_sub = be.template alloc<core::Subtree>(s.node_capacity);
@@ -59,7 +63,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
     // At most 2^30 primitives (build_params.hpp) and 4096 threads: positions fit 32 bits.
     arena_store.emplace(n, be.threads());
     s.blocks = be.template alloc<Node>(arena_store->capacity());
-    s.block_at = be.template alloc<std::uint32_t>(n);
+    s.block_at = be.template alloc<std::uint32_t>(s.top_base);
     block_max = be.bottom_block_size(n);
   }
   Arena* arena = arena_store ? &*arena_store : nullptr;
@@ -86,6 +90,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   std::uint8_t* parallel = s.parallel.data();
   const TreeView tv = tree_view(s);
   const ClusterRecords records = cluster_records(s);
+  const std::uint32_t root_base = s.root_base;
 
   // Step: one queue launch per level until no task is left. A cluster finished on the first
   // level (task i is cluster i there: a block, a small task or a leaf) records what the top
@@ -109,9 +114,11 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
           if (kBlock > 0 && i + 1 < tasks)
-            prefetch_bottom_task(tv, codes, parallel, in[i + 1].begin, in[i + 1].end);
+            prefetch_bottom_task(tv, codes, parallel, in[i + 1].begin, in[i + 1].end,
+                                 first ? root_base + i + 1 : core::kInvalid);
           if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, t.slot,
-                                       t.begin, t.end, t.same_point != 0, block_max, first ? &records : nullptr, i))
+                                       t.begin, t.end, t.same_point != 0, block_max, first ? &records : nullptr, i,
+                                       first ? root_base + i : core::kInvalid))
             return out;
           if (t.end - t.begin <= kSerialBottomTask) {
             build_small_bottom(tv, codes, ids, boxes, external, t.slot, t.begin, t.end, t.same_point != 0);

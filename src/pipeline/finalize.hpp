@@ -203,12 +203,17 @@ constexpr int serial_walk_stack() {
 /// the chunk's block roots are listed first, so
 /// that each block's record and source are fetched a few blocks ahead (a block is a handful of
 /// cache lines, and its record and lines are otherwise dependent misses); the destination takes
-/// streaming stores. Host only: the backends that make blocks are CPU ones.
+/// streaming stores. Host only: the backends that make blocks are CPU ones. Block roots lie
+/// among the bottom node ids [0, root_base), sparse, and the clusters' own [root_base,
+/// top_base), nearly every one a root: their chunks are smaller, to spread the copies.
 template <class B>
-void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
-  constexpr std::uint32_t kChunk = 4096;
+void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel, std::uint32_t root_base) {
+  constexpr std::uint32_t kChunk = 4096;      // sparse ids
+  constexpr std::uint32_t kRootChunk = 1024;  // dense ids
   constexpr std::uint32_t kAhead = 4;  // blocks between a prefetch and the copy
-  const std::uint32_t ids = lv.tree.top_base;  // bottom node ids are [0, top_base)
+  const std::uint32_t top_base = lv.tree.top_base;
+  const std::uint32_t sparse_chunks = (root_base + kChunk - 1) / kChunk;
+  const std::uint32_t root_chunks = (top_base - root_base + kRootChunk - 1) / kRootChunk;
   auto prefetch_block = [&lv](std::uint32_t id) {
     const std::uint32_t dfs = lv.place[id].dfs;
     if (dfs == kSkip || dfs == core::kInvalid) return;
@@ -217,11 +222,12 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel) {
     // 2 nodes a line; the destination is written by streaming stores, which need no fetch.
     for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) core::prefetch(src + j);
   };
-  be.for_each((ids + kChunk - 1) / kChunk, [=](std::uint32_t c) {
+  be.for_each(sparse_chunks + root_chunks, [=](std::uint32_t c) {
     std::uint32_t roots[kChunk];
     std::uint32_t nr = 0;
-    const std::uint32_t end = std::min(ids, (c + 1) * kChunk);
-    std::uint32_t id = c * kChunk;
+    const bool sparse = c < sparse_chunks;
+    std::uint32_t id = sparse ? c * kChunk : root_base + (c - sparse_chunks) * kRootChunk;
+    const std::uint32_t end = sparse ? std::min(root_base, id + kChunk) : std::min(top_base, id + kRootChunk);
 #if HLBVH_SIMD_REBASE
     // Sixteen flags at a time: most ids are not block roots.
     for (; id + 16 <= end; id += 16) {
@@ -323,7 +329,7 @@ void finalize(B& be, BuildState<B, Key>& s) {
   }
   visit_levels_top_down(be, lv, s.bottom_levels.data(), s.bottom_level_offsets, 16);
   // Step: the blocks (backends that make them: the CPU).
-  if constexpr (B::kBottomBlock > 0) copy_blocks(be, lv, s.parallel.data());
+  if constexpr (B::kBottomBlock > 0) copy_blocks(be, lv, s.parallel.data(), s.root_base);
 }
 
 }  // namespace hlbvh::pipeline
