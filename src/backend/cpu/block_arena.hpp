@@ -72,10 +72,25 @@ class BlockArena {
     return at;
   }
   /// This thread's cursor; null for a thread outside the arena's count (then every block
-  /// takes a region of its own).
+  /// takes a region of its own). Asked of oneTBB once per thread and arena: the call costs a
+  /// thread-local lookup in the library, twice per block, about 1% of a build of small
+  /// clusters. Arenas are told apart by a serial number (a later one may lie at the same
+  /// address).
   Cursor* cursor() {
-    const int i = tbb::this_task_arena::current_thread_index();
-    return i >= 0 && static_cast<std::size_t>(i) < threads_ ? &cursors_[static_cast<std::size_t>(i)] : nullptr;
+    struct Cached {
+      std::uint64_t serial = 0;
+      Cursor* cursor = nullptr;
+    };
+    thread_local Cached cached;
+    if (cached.serial != serial_) {
+      const int i = tbb::this_task_arena::current_thread_index();
+      cached = {serial_, i >= 0 && static_cast<std::size_t>(i) < threads_ ? &cursors_[static_cast<std::size_t>(i)] : nullptr};
+    }
+    return cached.cursor;
+  }
+  static std::uint64_t next_serial() {
+    static std::atomic<std::uint64_t> serial{0};
+    return serial.fetch_add(1, std::memory_order_relaxed) + 1;
   }
 
   std::size_t threads_;
@@ -84,6 +99,7 @@ class BlockArena {
   std::size_t capacity_;
   std::vector<Cursor> cursors_;
   std::atomic<std::size_t> next_{0};
+  std::uint64_t serial_ = next_serial();
 };
 
 }  // namespace hlbvh::cpu
