@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <numeric>
 #include <random>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -290,6 +292,40 @@ TEST(BackendBlockArena, RangesAreDisjointAndWithinCapacity) {
         }
       });
     }
+  }
+}
+
+// A thread keeps the cursor it first took from an arena; more threads than the arena was made
+// for (here plain threads outside oneTBB, as a worker that came back in another slot would
+// be) must still get disjoint ranges within the bound: the late ones take regions of their own.
+TEST(BackendBlockArena, MoreThreadsThanCursorsStayDisjoint) {
+  constexpr std::uint32_t kCursors = 2, kThreads = 6, kBlocksPerThread = 20000;
+  const std::uint32_t n = kThreads * kBlocksPerThread * 8;
+  cpu::BlockArena blocks(n, kCursors);
+  const std::size_t capacity = blocks.capacity();
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> ranges(kThreads);
+  std::vector<std::thread> pool;
+  std::atomic<std::uint32_t> ready{0};
+  for (std::uint32_t t = 0; t < kThreads; ++t) {
+    pool.emplace_back([&, t] {
+      ready.fetch_add(1);
+      while (ready.load() < kThreads) std::this_thread::yield();  // all at once
+      for (std::uint32_t i = 0; i < kBlocksPerThread; ++i) {
+        const std::uint32_t worst = 2 * (1 + (t * 31 + i) % 8) - 1;  // clusters of 1 to 8
+        const std::uint32_t used = 1 + (i * 7919 + t) % worst;
+        const std::size_t end = blocks.reserve(worst);
+        ranges[t].emplace_back(end - used, end);
+        blocks.commit(end, worst, used);
+      }
+    });
+  }
+  for (auto& th : pool) th.join();
+  std::vector<std::pair<std::size_t, std::size_t>> all;
+  for (const auto& r : ranges) all.insert(all.end(), r.begin(), r.end());
+  std::sort(all.begin(), all.end());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    ASSERT_LE(all[i].second, capacity);
+    if (i > 0) ASSERT_LE(all[i - 1].second, all[i].first) << "overlap at " << i;
   }
 }
 

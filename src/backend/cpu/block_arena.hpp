@@ -17,8 +17,6 @@
 #include <stdexcept>
 #include <vector>
 
-#include <tbb/task_arena.h>
-
 namespace hlbvh::cpu {
 
 class BlockArena {
@@ -71,11 +69,13 @@ class BlockArena {
     if (at + k > capacity_) throw std::logic_error("hlbvh: bottom block scratch exhausted");
     return at;
   }
-  /// This thread's cursor; null for a thread outside the arena's count (then every block
-  /// takes a region of its own). Asked of oneTBB once per thread and arena: the call costs a
-  /// thread-local lookup in the library, twice per block, about 1% of a build of small
-  /// clusters. Arenas are told apart by a serial number (a later one may lie at the same
-  /// address).
+  /// This thread's cursor: the first `threads` threads to build a block each claim one of
+  /// their own, kept thread-local (arenas told apart by a serial number, since a later one may
+  /// lie at the same address); any further thread gets none, and its blocks take regions of
+  /// their own, so that at most `threads` chunks are ever part used, as the bound above
+  /// assumes. A cursor goes with a thread, not with its slot in oneTBB's arena: a worker may
+  /// leave the arena between the stage's levels and come back in another slot. (Asking
+  /// oneTBB for the slot at each reserve and commit cost ~1% of a build of small clusters.)
   Cursor* cursor() {
     struct Cached {
       std::uint64_t serial = 0;
@@ -83,8 +83,8 @@ class BlockArena {
     };
     thread_local Cached cached;
     if (cached.serial != serial_) {
-      const int i = tbb::this_task_arena::current_thread_index();
-      cached = {serial_, i >= 0 && static_cast<std::size_t>(i) < threads_ ? &cursors_[static_cast<std::size_t>(i)] : nullptr};
+      const std::size_t i = claimed_.fetch_add(1, std::memory_order_relaxed);
+      cached = {serial_, i < threads_ ? &cursors_[i] : nullptr};
     }
     return cached.cursor;
   }
@@ -99,6 +99,7 @@ class BlockArena {
   std::size_t capacity_;
   std::vector<Cursor> cursors_;
   std::atomic<std::size_t> next_{0};
+  std::atomic<std::size_t> claimed_{0};  // cursors handed out
   std::uint64_t serial_ = next_serial();
 };
 
