@@ -4,6 +4,7 @@ set(HLBVH_STRICT_FP -ffp-contract=off)
 add_library(hlbvh
   options.cpp
   backend/cpu/cpu_build.cpp
+  backend/cpu/clustering_avx.cpp
   reference/sweep_builder.cpp
   bvh/validate.cpp
   bvh/sah_cost.cpp

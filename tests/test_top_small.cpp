@@ -180,6 +180,45 @@ TEST(TopSmall, EqualBoxesEverywhereStillMergeEveryPass) {
   }
 }
 
+// The host picks the AVX form of the nearest-neighbour pass where the CPU has it; both forms
+// must give the same best distances and the same nearest items, ties included (duplicate
+// boxes, and positions whose candidates tie across the two SSE vectors).
+TEST(TopSmall, WidePassEqualsTheSsePassBitForBit) {
+#if !HLBVH_AVX_CLUSTERING
+  GTEST_SKIP() << "no AVX form of the pass on this host or compiler";
+#else
+  if (!pipeline::simd_clustering::wide_available()) GTEST_SKIP() << "this CPU has no AVX";
+  using Items = pipeline::SmallTopItems<core::SimdSweep>;
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<float> coord(-50.0f, 50.0f), size(0.0f, 8.0f);
+  const core::AreaScale scale{1.0f / 64.0f};
+  for (int trial = 0; trial < 400; ++trial) {
+    const std::uint32_t n = 2 + static_cast<std::uint32_t>(rng() % (pipeline::kSmallTopTask - 1));
+    Items sse, wide;
+    for (std::uint32_t j = 0; j < n; ++j) {
+      core::Aabb b;
+      if (j > 0 && rng() % 4 == 0) {
+        b = core::SimdSweep::aabb(sse.box[rng() % j]);  // a duplicate: equal distances
+      } else {
+        const core::Vec3 lo{coord(rng), coord(rng), coord(rng)};
+        b = {lo, {lo.x + size(rng), lo.y + size(rng), lo.z + size(rng)}};
+      }
+      const core::SimdSweep::Box box = core::SimdSweep::load(b);
+      sse.set(j, box, j, scale);
+      wide.set(j, box, j, scale);
+    }
+    sse.close(n);
+    wide.close(n);
+    sse.find_nearest_sse(n, scale);
+    wide.find_nearest(n, scale);  // the AVX form here
+    for (std::uint32_t j = 0; j < n; ++j) {
+      ASSERT_EQ(sse.nearest[j], wide.nearest[j]) << "trial " << trial << " item " << j << " of " << n;
+      ASSERT_EQ(std::memcmp(&sse.best[j], &wide.best[j], sizeof(float)), 0) << "trial " << trial << " item " << j;
+    }
+  }
+#endif
+}
+
 TEST(TopSmall, SimdHalfAreaAndNodeStoreEqualTheScalarOnesBitForBit) {
 #if !HLBVH_SIMD_SWEEP
   GTEST_SKIP() << "this host compiler has no SSE";

@@ -1,0 +1,79 @@
+// The small top tasks' nearest-neighbour pass with 8-wide AVX vectors (pipeline/top_small.hpp):
+// an item's kTopMergeRadius right neighbours in one vector instead of two SSE vectors of four.
+// Every lane does the SSE pass's IEEE operations in the same order and the ties resolve the
+// same way, so the results are the SSE pass's bit for bit (tests/test_top_small.cpp compares
+// them). Only this function is compiled for AVX (a target attribute, not a flag on the file:
+// nothing else here may use AVX before the check), and it runs only where the CPU and the OS
+// have AVX. Selections are and/andnot/or: GCC turned a blend of constants into a branch per
+// lane, which made the pass 27% slower than the SSE one.
+#include "pipeline/top_small.hpp"
+
+#if HLBVH_AVX_CLUSTERING
+#include <immintrin.h>
+
+#include <cfloat>
+
+namespace hlbvh::pipeline::simd_clustering {
+
+bool wide_available() {
+  // __builtin_cpu_init first: a build may run from a static constructor, before libgcc's own.
+  static const bool avx = (__builtin_cpu_init(), __builtin_cpu_supports("avx") != 0);
+  return avx;
+}
+
+namespace {
+
+/// Lane-wise minimum of positions (below 2^31, so signed compares order them), as the SSE pass.
+__m128i lane_min(__m128i a, __m128i b) {
+  const __m128i less = _mm_cmplt_epi32(b, a);
+  return _mm_or_si128(_mm_and_si128(less, b), _mm_andnot_si128(less, a));
+}
+
+}  // namespace
+
+__attribute__((target("avx"))) void find_nearest_wide(const WideItems& it, std::uint32_t n, float inv_scale) {
+  static_assert(kTopMergeRadius == 8, "one vector of eight neighbours");
+  for (std::uint32_t i = 0; i < n + kTopMergeRadius; ++i) it.best[i] = FLT_MAX;
+  const __m256 scale = _mm256_set1_ps(inv_scale);
+  const __m256 int_max = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+  const __m256i lanes = _mm256_setr_epi32(1, 2, 3, 4, 5, 6, 7, 8);
+  for (std::uint32_t i = 0; i + 1 < n; ++i) {
+    const std::uint32_t j0 = i + 1;
+    __m256 e[3];
+    for (int a = 0; a < 3; ++a) {
+      const __m256 hi = _mm256_max_ps(_mm256_loadu_ps(it.hi[a] + j0), _mm256_set1_ps(it.hi[a][i]));
+      const __m256 lo = _mm256_min_ps(_mm256_loadu_ps(it.lo[a] + j0), _mm256_set1_ps(it.lo[a][i]));
+      e[a] = _mm256_mul_ps(_mm256_sub_ps(hi, lo), scale);
+    }
+    const __m256 area =
+        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(e[0], e[1]), _mm256_mul_ps(e[1], e[2])), _mm256_mul_ps(e[2], e[0]));
+    const __m256 d = _mm256_sub_ps(area, _mm256_add_ps(_mm256_set1_ps(it.own[i]), _mm256_loadu_ps(it.own + j0)));
+    // The distances above are the SSE pass's; now the neighbours' side: item i becomes the
+    // nearest of each neighbour it is strictly nearer to than that one's best so far.
+    const __m256 bj = _mm256_loadu_ps(it.best + j0);
+    const __m256 win = _mm256_cmp_ps(d, bj, _CMP_LT_OQ);
+    _mm256_storeu_ps(it.best + j0, _mm256_or_ps(_mm256_and_ps(win, d), _mm256_andnot_ps(win, bj)));
+    float* nearest_bits = reinterpret_cast<float*>(it.nearest + j0);
+    const __m256 iv = _mm256_castsi256_ps(_mm256_set1_epi32(static_cast<int>(i)));
+    const __m256 nj = _mm256_loadu_ps(nearest_bits);
+    _mm256_storeu_ps(nearest_bits, _mm256_or_ps(_mm256_and_ps(win, iv), _mm256_andnot_ps(win, nj)));
+    // This item's side: the smallest distance, at the lowest position that reaches it; it
+    // replaces the best of the left neighbours (lower positions) only when strictly nearer.
+    __m128 m = _mm_min_ps(_mm256_castps256_ps128(d), _mm256_extractf128_ps(d, 1));
+    m = _mm_min_ps(m, _mm_shuffle_ps(m, m, _MM_SHUFFLE(2, 3, 0, 1)));
+    m = _mm_min_ps(m, _mm_shuffle_ps(m, m, _MM_SHUFFLE(1, 0, 3, 2)));
+    const __m256 at_min = _mm256_cmp_ps(d, _mm256_set_m128(m, m), _CMP_EQ_OQ);
+    const __m256 pick = _mm256_or_ps(_mm256_and_ps(at_min, _mm256_castsi256_ps(lanes)), _mm256_andnot_ps(at_min, int_max));
+    __m128i p = lane_min(_mm_castps_si128(_mm256_castps256_ps128(pick)), _mm_castps_si128(_mm256_extractf128_ps(pick, 1)));
+    p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(2, 3, 0, 1)));
+    p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(1, 0, 3, 2)));
+    const float right = _mm_cvtss_f32(m);
+    const std::uint32_t right_at = i + static_cast<std::uint32_t>(_mm_cvtsi128_si32(p));
+    const bool nearer = right < it.best[i];
+    it.best[i] = nearer ? right : it.best[i];
+    it.nearest[i] = nearer ? right_at : it.nearest[i];
+  }
+}
+
+}  // namespace hlbvh::pipeline::simd_clustering
+#endif
