@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <numeric>
 #include <random>
 #include <utility>
 #include <vector>
@@ -214,6 +215,46 @@ TEST(TopSmall, WidePassEqualsTheSsePassBitForBit) {
     for (std::uint32_t j = 0; j < n; ++j) {
       ASSERT_EQ(sse.nearest[j], wide.nearest[j]) << "trial " << trial << " item " << j << " of " << n;
       ASSERT_EQ(std::memcmp(&sse.best[j], &wide.best[j], sizeof(float)), 0) << "trial " << trial << " item " << j;
+    }
+  }
+#endif
+}
+
+// The binning of a top task in AVX (one (-lo, hi) register a bin) against the SSE form's bins
+// (the calls TopBlockBuilder::split makes without AVX): the same bins bit for bit, the same
+// codes, duplicates and a flat axis included.
+TEST(TopSmall, WideBinningEqualsTheSseBinsBitForBit) {
+#if !HLBVH_AVX_CLUSTERING
+  GTEST_SKIP() << "no AVX form of the binning on this host or compiler";
+#else
+  if (!pipeline::simd_clustering::wide_available()) GTEST_SKIP() << "this CPU has no AVX";
+  using Sweep = core::SimdSweep;
+  std::mt19937 rng(43);
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::uint32_t k = 2 + static_cast<std::uint32_t>(rng() % 3000);
+    ClusterSet s = random_clusters(k, rng);
+    if (trial % 5 == 0)  // every centroid on one plane: a flat axis, every cluster in bin 0 there
+      for (std::uint32_t c = 0; c < k; ++c) s.box[c].lo.y = s.box[c].hi.y = 2.5f;
+    core::Aabb cb = core::empty_box();
+    for (std::uint32_t c = 0; c < k; ++c) cb = core::merge(cb, core::centroid(s.box[c]));
+    const int nb = 2 + static_cast<int>(rng() % 63);
+    const core::BinFrame frame = core::make_bin_frame(cb, nb);
+    std::vector<std::uint32_t> perm(k);
+    std::iota(perm.begin(), perm.end(), 0u);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    std::vector<core::SweepBin<Sweep>> sse(3 * static_cast<std::size_t>(nb), core::SweepBin<Sweep>::empty());
+    std::vector<std::uint32_t> want_codes(k), got_codes(k);
+    for (std::uint32_t p = 0; p < k; ++p)
+      want_codes[p] = core::bin_box(sse.data(), nb, frame, Sweep::load(s.box[perm[p]]), s.prims[perm[p]]);
+    std::vector<core::Bin> got(3 * static_cast<std::size_t>(nb));
+    pipeline::simd_clustering::bin_wide(perm.data(), s.box.data(), s.prims.data(), 0, k, frame, got_codes.data(),
+                                        got.data());
+    ASSERT_EQ(want_codes, got_codes) << "trial " << trial;
+    for (int i = 0; i < 3 * nb; ++i) {
+      const core::Bin want = sse[static_cast<std::size_t>(i)].bin();
+      ASSERT_EQ(want.count, got[static_cast<std::size_t>(i)].count) << "trial " << trial << " bin " << i;
+      ASSERT_EQ(std::memcmp(&want.box, &got[static_cast<std::size_t>(i)].box, sizeof(core::Aabb)), 0)
+          << "trial " << trial << " bin " << i;
     }
   }
 #endif

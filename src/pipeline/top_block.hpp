@@ -101,22 +101,29 @@ class TopBlockBuilder {
     // take turns (breaking the chain of updates through memory) and are merged after; min/max
     // and counts make the merge exact. Each position keeps its three bins, a byte each, for the
     // partition.
-    using SweepBin = core::SweepBin<Sweep>;
-    SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
-    for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
-    auto bin_one = [&](SweepBin* set, std::uint32_t p) {
-      const std::uint32_t c = v_.perm[p];
-      bin_codes_[p] = core::bin_box(set, nb, frame, Sweep::load(v_.cluster_box[c]), v_.cluster_prims[c]);
-    };
-    std::uint32_t p = begin;
-    for (; p + 1 < end; p += 2) {
-      bin_one(even, p);
-      bin_one(odd, p + 1);
-    }
-    if (p < end) bin_one(even, p);
     core::Bin bins[3 * core::kMaxBins];
-    for (int i = 0; i < 3 * nb; ++i)
-      bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
+#if HLBVH_AVX_CLUSTERING
+    if (simd_clustering::wide_available()) {
+      simd_clustering::bin_wide(v_.perm, v_.cluster_box, v_.cluster_prims, begin, end, frame, bin_codes_, bins);
+    } else
+#endif
+    {
+      using SweepBin = core::SweepBin<Sweep>;
+      SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
+      for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
+      auto bin_one = [&](SweepBin* set, std::uint32_t p) {
+        const std::uint32_t c = v_.perm[p];
+        bin_codes_[p] = core::bin_box(set, nb, frame, Sweep::load(v_.cluster_box[c]), v_.cluster_prims[c]);
+      };
+      std::uint32_t p = begin;
+      for (; p + 1 < end; p += 2) {
+        bin_one(even, p);
+        bin_one(odd, p + 1);
+      }
+      if (p < end) bin_one(even, p);
+      for (int i = 0; i < 3 * nb; ++i)
+        bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
+    }
     const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
 
     // Step: stable partition in one pass: lefts move down in place (never past their reader),

@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "core/refs.hpp"
+#include "core/sah_bins.hpp"
 #include "core/prefetch.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
@@ -156,6 +157,11 @@ bool wide_available();
 /// The pass over n items in 8-wide vectors (backend/cpu/clustering_avx.cpp): the SSE pass's
 /// results bit for bit, emit_top 4-5% faster on the robot and the bunny.
 void find_nearest_wide(const WideItems& items, std::uint32_t n, float inv_scale);
+/// A top task's binning (TopBlockBuilder::split's) with each bin's box as (-lo, hi) in one AVX
+/// register: the same bins and codes.
+void bin_wide(const std::uint32_t* perm, const core::Aabb* cluster_box, const std::uint32_t* cluster_prims,
+              std::uint32_t begin, std::uint32_t end, const core::BinFrame& frame, std::uint32_t* bin_codes,
+              core::Bin* bins);
 #endif
 
 }  // namespace simd_clustering

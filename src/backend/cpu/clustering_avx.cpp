@@ -1,8 +1,9 @@
-// The small top tasks' nearest-neighbour pass with 8-wide AVX vectors (pipeline/top_small.hpp):
-// an item's kTopMergeRadius right neighbours in one vector instead of two SSE vectors of four.
-// Every lane does the SSE pass's IEEE operations in the same order and the ties resolve the
-// same way, so the results are the SSE pass's bit for bit (tests/test_top_small.cpp compares
-// them). Only this function is compiled for AVX (a target attribute, not a flag on the file:
+// The top level's two hottest loops with AVX, where the CPU has it: the small top tasks'
+// nearest-neighbour pass (pipeline/top_small.hpp), an item's kTopMergeRadius right neighbours
+// in one vector instead of two SSE vectors of four, and a depth-first top task's binning
+// (pipeline/top_block.hpp), a bin's box in one register. Every lane does the SSE forms' IEEE
+// operations in the same order and the ties resolve the same way, so the results are theirs
+// bit for bit (tests/test_top_small.cpp compares them). Only this function is compiled for AVX (a target attribute, not a flag on the file:
 // nothing else here may use AVX before the check), and it runs only where the CPU and the OS
 // have AVX. Selections are and/andnot/or: GCC turned a blend of constants into a branch per
 // lane, which made the pass 27% slower than the SSE one.
@@ -12,6 +13,7 @@
 #include <immintrin.h>
 
 #include <cfloat>
+#include <cstdint>
 
 namespace hlbvh::pipeline::simd_clustering {
 
@@ -72,6 +74,50 @@ __attribute__((target("avx"))) void find_nearest_wide(const WideItems& it, std::
     const bool nearer = right < it.best[i];
     it.best[i] = nearer ? right : it.best[i];
     it.nearest[i] = nearer ? right_at : it.nearest[i];
+  }
+}
+
+__attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const core::Aabb* cluster_box,
+                                               const std::uint32_t* cluster_prims, std::uint32_t begin,
+                                               std::uint32_t end, const core::BinFrame& frame, std::uint32_t* bin_codes,
+                                               core::Bin* bins) {
+  // A bin is (-lo, hi) in one register: max(-a, -b) is -min(a, b) exactly, so one max does
+  // the SSE form's min and max. The operands keep the SSE form's order (the bin second), and
+  // the boxes hold no -0 (the sources make it +0), so even the zeros are the same.
+  const int nb = frame.bins;
+  const __m256 sign = _mm256_castsi256_ps(_mm256_setr_epi32(INT32_MIN, INT32_MIN, INT32_MIN, INT32_MIN, 0, 0, 0, 0));
+  __m256 even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
+  std::uint32_t count[3 * core::kMaxBins];
+  const __m256 empty = _mm256_xor_ps(_mm256_castps128_ps256(_mm_set1_ps(FLT_MAX)), sign);
+  const __m256 empty_bin = _mm256_insertf128_ps(empty, _mm_set1_ps(-FLT_MAX), 1);
+  for (int i = 0; i < 3 * nb; ++i) {
+    even[i] = odd[i] = empty_bin;
+    count[i] = 0;
+  }
+  auto bin_one = [&](__m256* set, std::uint32_t p) __attribute__((target("avx"))) {
+    const std::uint32_t c = perm[p];
+    const core::SimdSweep::Box box = core::SimdSweep::load(cluster_box[c]);
+    int bin[3];
+    core::bin_indices_of_box(frame, box, bin);
+    const __m256 item = _mm256_xor_ps(_mm256_insertf128_ps(_mm256_castps128_ps256(box.lo), box.hi, 1), sign);
+    const std::uint32_t w = cluster_prims[c];
+    for (int a = 0; a < 3; ++a) {
+      __m256& b = set[a * nb + bin[a]];
+      b = _mm256_max_ps(item, b);
+      count[a * nb + bin[a]] += w;
+    }
+    bin_codes[p] = core::pack_bins(bin);
+  };
+  std::uint32_t p = begin;
+  for (; p + 1 < end; p += 2) {
+    bin_one(even, p);
+    bin_one(odd, p + 1);
+  }
+  if (p < end) bin_one(even, p);
+  for (int i = 0; i < 3 * nb; ++i) {
+    const __m256 m = _mm256_xor_ps(_mm256_max_ps(odd[i], even[i]), sign);
+    const core::SimdSweep::Box box{_mm256_castps256_ps128(m), _mm256_extractf128_ps(m, 1)};
+    bins[i] = {core::SimdSweep::aabb(box), count[i]};
   }
 }
 
