@@ -246,15 +246,13 @@ template <bool kMerge, class Key, class Arena>
   }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
-  std::uint32_t id = make_bottom_node(tv, external, slot, begin, end, split);
-  if (id == core::kInvalid) {
+  if (split == 0) {  // one leaf
+    make_bottom_node(tv, external, slot, begin, end, split);
     if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
     return;
   }
-  if (root != core::kInvalid) {
-    id = root;
-    core::store_ref(slot, id, tv.children, external);
-  }
+  const std::uint32_t id = root != core::kInvalid ? root : split - 1;
+  core::store_ref(slot, id, tv.children, external);
   const std::size_t top = arena->reserve(worst);
   Builder b(tv, codes, ids, boxes, blocks, top, begin);
   const typename Builder::Part r = b.build_task(begin, end, split, sp);

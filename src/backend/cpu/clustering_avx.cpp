@@ -3,10 +3,11 @@
 // in one vector instead of two SSE vectors of four, and a depth-first top task's binning
 // (pipeline/top_block.hpp), a bin's box in one register. Every lane does the SSE forms' IEEE
 // operations in the same order and the ties resolve the same way, so the results are theirs
-// bit for bit (tests/test_top_small.cpp compares them). Only this function is compiled for AVX (a target attribute, not a flag on the file:
-// nothing else here may use AVX before the check), and it runs only where the CPU and the OS
-// have AVX. Selections are and/andnot/or: GCC turned a blend of constants into a branch per
-// lane, which made the pass 27% slower than the SSE one.
+// bit for bit (tests/test_top_small.cpp compares them). Only these two functions are compiled
+// for AVX (a target attribute, not a flag on the file: nothing else here may use AVX before
+// the check), and they run only where the CPU and the OS have AVX. Selections are
+// and/andnot/or: GCC turned a blend of constants into a branch per lane, which made the pass
+// 27% slower than the SSE one.
 #include "pipeline/top_small.hpp"
 
 #if HLBVH_AVX_CLUSTERING
