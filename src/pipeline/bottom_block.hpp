@@ -133,17 +133,27 @@ class BlockBuilder {
     Part stack[kNone + 1];     // left_bit strictly falls toward the top: at most one per bit
     int sp = 0;
     std::uint32_t i = end;
+    Step st = step();  // the loop's state in registers (see Step)
+    const Key* codes = codes_;
     while (i > begin) {
-      const Key code = codes_[i - 1];
+      const Key code = codes[i - 1];
       std::uint32_t a = i - 1;
-      while (a > begin && codes_[a - 1] == code) --a;
-      Part cur = i - a == 1 ? leaf(a, i) : build(a, i, false, nullptr);
-      const int left_bit = a > begin ? core::highest_bit(codes_[a - 1] ^ code) : kNone;
-      while (sp > 0 && stack[sp - 1].left_bit < left_bit) cur = join(cur, stack[--sp]);
+      while (a > begin && codes[a - 1] == code) --a;
+      Part cur;
+      if (i - a == 1) {
+        cur = st.leaf(a, i);
+      } else {  // a run of equal codes, by the recursion (rare)
+        cursor_ = st.cursor;
+        cur = build(a, i, false, nullptr);
+        st.cursor = cursor_;
+      }
+      const int left_bit = a > begin ? core::highest_bit(codes[a - 1] ^ code) : kNone;
+      while (sp > 0 && stack[sp - 1].left_bit < left_bit) cur = st.join(cur, stack[--sp]);
       cur.left_bit = left_bit;
       stack[sp++] = cur;
       i = a;
     }
+    cursor_ = st.cursor;
     return stack[0];
   }
 
@@ -169,34 +179,64 @@ class BlockBuilder {
     return join(l, r);
   }
 
-  /// A leaf over [begin, end), just below everything written so far.
-  Part leaf(std::uint32_t begin, std::uint32_t end) {
-    const std::uint32_t count = end - begin;
-    const Sweep::Box box = tv_.leaf_box<Sweep>(begin, count);
-    --cursor_;
-    write(cursor_, box, begin - first_, kLeafFlag | count);
-    return {box, core::leaf_subtree(count, Sweep::area(box, tv_.scale), tv_.cost, begin), cursor_, 0};
-  }
+  /// What making a leaf or a join reads and writes, copied out of the builder: a local the
+  /// loop keeps in registers. Read through the builder, the cursor, the area scale and the
+  /// costs were reloaded after every node's store (SSE stores may alias anything), and the
+  /// cursor went through memory from one join to the next on the loop's critical path.
+  struct Step {
+    Node* end;
+    const core::Aabb* sorted_boxes;
+    core::AreaScale scale;
+    core::CostModel cost;
+    std::uint32_t first;
+    std::uint32_t cursor;  // the lowest position written (0: the end, nothing yet)
 
-  /// The node over `l` and the part `r` just above it; `l` is the last part written. A collapsed
-  /// node becomes one leaf at the top of the pair's nodes.
-  Part join(const Part& l, const Part& r) {
-    const Sweep::Box box = Sweep::merge(l.box, r.box);
-    bool collapsed = false;
-    const core::Subtree sub = core::combine_adjacent(l.sub, r.sub, Sweep::area(box, tv_.scale), tv_.cost, collapsed);
-    if (collapsed) {
-      cursor_ = r.pos + r.sub.size - 1;
-      write(cursor_, box, l.sub.first - first_, kLeafFlag | sub.prims);
-    } else {
-      cursor_ = l.pos - 1;
-      write(cursor_, box, 0u - l.pos, 0u - r.pos);  // distances below the end
+    /// A leaf over [begin, end), just below everything written so far.
+    Part leaf(std::uint32_t begin, std::uint32_t stop) {
+      const std::uint32_t count = stop - begin;
+      Sweep::Box box = Sweep::load(sorted_boxes[begin]);  // TreeView::leaf_box
+      for (std::uint32_t k = 1; k < count; ++k) box = Sweep::merge(box, Sweep::load(sorted_boxes[begin + k]));
+      --cursor;
+      write(cursor, box, begin - first, kLeafFlag | count);
+      return {box, core::leaf_subtree(count, Sweep::area(box, scale), cost, begin), cursor, 0};
     }
-    return {box, sub, cursor_, 0};
-  }
 
-  /// Positions count down from the block's end: position p is node end_[p] (p < 0, as unsigned).
-  void write(std::uint32_t p, const Sweep::Box& box, std::uint32_t a, std::uint32_t w) {
-    Sweep::store_node(end_ + static_cast<std::int32_t>(p), box, a, w);
+    /// The node over `l` and the part `r` just above it; `l` is the last part written. A
+    /// collapsed node becomes one leaf at the top of the pair's nodes.
+    Part join(const Part& l, const Part& r) {
+      const Sweep::Box box = Sweep::merge(l.box, r.box);
+      bool collapsed = false;
+      const core::Subtree sub = core::combine_adjacent(l.sub, r.sub, Sweep::area(box, scale), cost, collapsed);
+      if (collapsed) {
+        cursor = r.pos + r.sub.size - 1;
+        write(cursor, box, l.sub.first - first, kLeafFlag | sub.prims);
+      } else {
+        cursor = l.pos - 1;
+        write(cursor, box, 0u - l.pos, 0u - r.pos);  // distances below the end
+      }
+      return {box, sub, cursor, 0};
+    }
+
+    /// Positions count down from the block's end: position p is node end[p] (p < 0, as unsigned).
+    void write(std::uint32_t p, const Sweep::Box& box, std::uint32_t a, std::uint32_t w) const {
+      Sweep::store_node(end + static_cast<std::int32_t>(p), box, a, w);
+    }
+  };
+  Step step() const { return {end_, tv_.sorted_boxes, tv_.scale, tv_.cost, first_, cursor_}; }
+
+  /// leaf() and join() for the recursive paths (runs of equal codes, merging), through the
+  /// builder's cursor.
+  Part leaf(std::uint32_t begin, std::uint32_t end) {
+    Step st = step();
+    const Part p = st.leaf(begin, end);
+    cursor_ = st.cursor;
+    return p;
+  }
+  Part join(const Part& l, const Part& r) {
+    Step st = step();
+    const Part p = st.join(l, r);
+    cursor_ = st.cursor;
+    return p;
   }
 
   const TreeView& tv_;
