@@ -72,14 +72,18 @@ HLBVH_HD inline int bin_index(const BinFrame& f, const Vec3& c, int axis) {
 /// the same IEEE operations, and max(q, 0) then min(q, bins - 1) before truncation clamp
 /// exactly as bin_index's two tests do (NaN to bin 0).
 #if HLBVH_SIMD_BINS
-/// bin_indices of a centroid in lanes 0-2 (lane 3 is ignored).
-inline void bin_indices_simd(const BinFrame& f, __m128 c, int out[3]) {
+/// bin_index of a centroid in lanes 0-2 along the three axes (lane 3: 0).
+inline __m128i bin_cells_simd(const BinFrame& f, __m128 c) {
   const __m128 t = _mm_mul_ps(_mm_sub_ps(_mm_mul_ps(c, _mm_set1_ps(0.5f)),
                                          _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f)),
                               _mm_setr_ps(f.inv_half.x, f.inv_half.y, f.inv_half.z, 0.0f));
   const __m128 q = _mm_mul_ps(t, _mm_set1_ps(static_cast<float>(f.bins)));
   const __m128 clamped = _mm_min_ps(_mm_max_ps(q, _mm_setzero_ps()), _mm_set1_ps(static_cast<float>(f.bins - 1)));
-  const __m128i i = _mm_cvttps_epi32(clamped);
+  return _mm_cvttps_epi32(clamped);
+}
+/// bin_indices of a centroid in lanes 0-2 (lane 3 is ignored).
+inline void bin_indices_simd(const BinFrame& f, __m128 c, int out[3]) {
+  const __m128i i = bin_cells_simd(f, c);
   out[0] = _mm_cvtsi128_si32(i);
   out[1] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, _MM_SHUFFLE(1, 1, 1, 1)));
   out[2] = _mm_cvtsi128_si32(_mm_shuffle_epi32(i, _MM_SHUFFLE(2, 2, 2, 2)));

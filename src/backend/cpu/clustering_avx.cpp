@@ -95,19 +95,25 @@ __attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const co
     even[i] = odd[i] = empty_bin;
     count[i] = 0;
   }
+  // Each axis's bins and counts follow the previous axis's: a cell plus (0, nb, 2 nb) is its
+  // slot. The code takes the cells' low bytes (core::pack_bins: cells are below 64).
+  const __m128i axis_base = _mm_setr_epi32(0, nb, 2 * nb, 0);
+  const __m128i low_bytes = _mm_setr_epi8(0, 4, 8, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
   auto bin_one = [&](__m256* set, std::uint32_t p) __attribute__((target("avx"))) {
     const std::uint32_t c = perm[p];
     const core::SimdSweep::Box box = core::SimdSweep::load(cluster_box[c]);
-    int bin[3];
-    core::bin_indices_of_box(frame, box, bin);
+    const __m128i cell = core::bin_cells_simd(frame, core::SimdSweep::centroid_point(box).lo);  // bin_indices_of_box
+    const __m128i slot = _mm_add_epi32(cell, axis_base);
     const __m256 item = _mm256_xor_ps(_mm256_insertf128_ps(_mm256_castps128_ps256(box.lo), box.hi, 1), sign);
     const std::uint32_t w = cluster_prims[c];
-    for (int a = 0; a < 3; ++a) {
-      __m256& b = set[a * nb + bin[a]];
-      b = _mm256_max_ps(item, b);
-      count[a * nb + bin[a]] += w;
-    }
-    bin_codes[p] = core::pack_bins(bin);
+    const int s0 = _mm_cvtsi128_si32(slot), s1 = _mm_extract_epi32(slot, 1), s2 = _mm_extract_epi32(slot, 2);
+    set[s0] = _mm256_max_ps(item, set[s0]);
+    set[s1] = _mm256_max_ps(item, set[s1]);
+    set[s2] = _mm256_max_ps(item, set[s2]);
+    count[s0] += w;
+    count[s1] += w;
+    count[s2] += w;
+    bin_codes[p] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi8(cell, low_bytes)));
   };
   std::uint32_t p = begin;
   for (; p + 1 < end; p += 2) {
