@@ -61,8 +61,9 @@ HLBVH_HD inline void summarize_range(const Src& src, std::uint32_t b, std::uint3
 
 #if HLBVH_SIMD_SWEEP
 /// How many triangles ahead the host's loop prefetches the vertices of a mesh whose vertices
-/// are scattered (TriangleSource::scattered_vertices).
-inline constexpr std::uint32_t kVertexPrefetchAhead = 16;
+/// are scattered (TriangleSource::scattered_vertices): 32 took 8-10% off prepare on the robot
+/// and fg_hawaii against 16 (docs/PERFORMANCE.md, change 87); 64 was no better.
+inline constexpr std::uint32_t kVertexPrefetchAhead = 32;
 
 /// The host's form for triangles, which dominates the pass: a loop that assumes every vertex
 /// finite and every index in range, keeping the bounds in registers and a sum of p - p over the
