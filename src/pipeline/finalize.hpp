@@ -41,6 +41,28 @@ struct LayoutView {
   HLBVH_HD static Node make_node(const core::Aabb& b, std::uint32_t a, std::uint32_t w) {
     return Node{{b.lo.x, b.lo.y, b.lo.z}, {b.hi.x, b.hi.y, b.hi.z}, a, w};
   }
+  /// out[dfs] = node. On the host a streaming store: the walk writes single nodes all over the
+  /// output, and a plain store first reads each line (finalize 9-14% faster on the robot and
+  /// samurai, docs/PERFORMANCE.md change 88). Every task that walks ends with an sfence
+  /// (fence_streams), as copy_blocks' do, so that its nodes are visible when it is done.
+  HLBVH_HD void put(std::uint32_t dfs, const Node& nd) const {
+#if HLBVH_SIMD_REBASE
+    if ((reinterpret_cast<std::uintptr_t>(out) & 15) == 0) {
+      const auto* src = reinterpret_cast<const __m128i*>(&nd);
+      auto* to = reinterpret_cast<__m128i*>(out + dfs);
+      _mm_stream_si128(to, _mm_loadu_si128(src));
+      _mm_stream_si128(to + 1, _mm_loadu_si128(src + 1));
+      return;
+    }
+#endif
+    out[dfs] = nd;
+  }
+  /// Orders this thread's streaming stores before what follows (host; nothing on a device).
+  HLBVH_HD static void fence_streams() {
+#if HLBVH_SIMD_REBASE
+    _mm_sfence();
+#endif
+  }
   HLBVH_HD std::uint32_t size_of(std::uint32_t ref) const {
     return core::is_leaf_ref(ref) ? 1u : tree.node_sub[ref].size;
   }
@@ -67,7 +89,7 @@ struct LayoutView {
     const std::uint32_t first = core::ref_index(ref);
     const std::uint32_t count = tree.leaf_count[first];
     write_prims(first, count, offset);
-    if (dfs != core::kInvalid) out[dfs] = make_node(tree.leaf_box(first, count), offset, kLeafFlag | count);
+    if (dfs != core::kInvalid) put(dfs, make_node(tree.leaf_box(first, count), offset, kLeafFlag | count));
   }
 
   /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there
@@ -93,7 +115,7 @@ struct LayoutView {
     const bool visible = dfs != core::kInvalid;
     const bool collapsed = sub.size == 1;
     if (collapsed && sub.first != core::kNotContiguous) {
-      if (visible) out[dfs] = make_node(tree.node_box[id], offset, kLeafFlag | sub.prims);
+      if (visible) put(dfs, make_node(tree.node_box[id], offset, kLeafFlag | sub.prims));
       write_prims(sub.first, sub.prims, offset);
       skip(l);
       skip(r);
@@ -103,8 +125,8 @@ struct LayoutView {
     const std::uint32_t ldfs = visible && !collapsed ? dfs + 1 : core::kInvalid;
     const std::uint32_t rdfs = visible && !collapsed ? dfs + 1 + left.size : core::kInvalid;
     if (visible)
-      out[dfs] = collapsed ? make_node(tree.node_box[id], offset, kLeafFlag | sub.prims)
-                           : make_node(tree.node_box[id], ldfs, rdfs);
+      put(dfs, collapsed ? make_node(tree.node_box[id], offset, kLeafFlag | sub.prims)
+                         : make_node(tree.node_box[id], ldfs, rdfs));
     assign(l, ldfs, offset);
     assign(r, rdfs, offset + left.prims);
     return true;
@@ -264,6 +286,7 @@ void visit_levels_top_down(B& be, const LayoutView& lv, const std::uint32_t* lev
       const std::uint32_t id = level[i];
       if (id == core::kInvalid) return;
       if (lv.visit(id) || lv.tree.is_top(id)) lv.template visit_serial_children<serial_walk_stack<B>()>(id);
+      LayoutView::fence_streams();
     }, grain);
   }
 }
@@ -292,6 +315,7 @@ void walk_top_tree(const LayoutView& lv, std::uint32_t id) {
     id = next[0];
   }
   smaller.wait();
+  LayoutView::fence_streams();
 }
 
 template <class B, class Key>
@@ -320,6 +344,7 @@ void finalize(B& be, BuildState<B, Key>& s) {
     lv.assign(root, 0u, 0u);
     if (serial_root && (lv.visit(root) || lv.tree.is_top(root)))
       lv.template visit_serial_children<serial_walk_stack<B>()>(root);
+    LayoutView::fence_streams();
   });
   // Step: the top level, then the bottom level, each from its first level down.
   if constexpr (B::kTopBlockMax > 0) {
