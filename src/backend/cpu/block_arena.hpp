@@ -69,11 +69,12 @@ class BlockArena {
     if (at + k > capacity_) throw std::logic_error("hlbvh: bottom block scratch exhausted");
     return at;
   }
-  /// This thread's cursor: the first `threads` threads to build a block each claim one of
-  /// their own, kept thread-local (arenas told apart by a serial number, since a later one may
-  /// lie at the same address); any further thread gets none, and its blocks take regions of
-  /// their own, so that at most `threads` chunks are ever part used, as the bound above
-  /// assumes. A cursor goes with a thread, not with its slot in oneTBB's arena: a worker may
+  /// This thread's cursor: the first `threads` claims each get a cursor of their own, kept
+  /// thread-local (arenas told apart by a serial number, since a later one may lie at the same
+  /// address); any further claim gets none, and its blocks take regions of their own, so that
+  /// at most `threads` chunks are ever part used, as the bound above assumes. (A thread that
+  /// works for two builds at once claims again each time it comes back: slower, still within
+  /// the bound.) A cursor goes with a thread, not with its slot in oneTBB's arena: a worker may
   /// leave the arena between the stage's levels and come back in another slot. (Asking
   /// oneTBB for the slot at each reserve and commit cost ~1% of a build of small clusters.)
   Cursor* cursor() {
