@@ -100,7 +100,8 @@ class TopBlockBuilder {
     // permutation are neighbours in space and tend to fall into the same bins, so two bin sets
     // take turns (breaking the chain of updates through memory) and are merged after; min/max
     // and counts make the merge exact. Each position keeps its three bins, a byte each, for the
-    // partition.
+    // partition. Where the CPU has AVX, simd_clustering::bin_wide makes the same bins with a
+    // bin's box in one register.
     core::Bin bins[3 * core::kMaxBins];
 #if HLBVH_AVX_CLUSTERING
     if (simd_clustering::wide_available()) {

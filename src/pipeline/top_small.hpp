@@ -6,16 +6,16 @@
 #include <cmath>
 #include <cstdint>
 
+#include "core/prefetch.hpp"
 #include "core/refs.hpp"
 #include "core/sah_bins.hpp"
-#include "core/prefetch.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/tree_view.hpp"
 
 #if HLBVH_SIMD_SWEEP
 #include <emmintrin.h>
 #if defined(__x86_64__) && defined(__GNUC__)
-#define HLBVH_AVX_CLUSTERING 1  // the pass in AVX where the CPU has it: backend/cpu/clustering_avx.cpp
+#define HLBVH_AVX_CLUSTERING 1  // AVX forms, where the CPU has it: backend/cpu/clustering_avx.cpp
 #endif
 #endif
 
