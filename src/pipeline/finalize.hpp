@@ -269,9 +269,7 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel, std:
       const NodePlace pl = lv.place[roots[k]];
       if (pl.dfs != kSkip) lv.copy_block(roots[k], pl.dfs, pl.offset);
     }
-#if HLBVH_SIMD_REBASE
-    _mm_sfence();  // the streaming stores are weakly ordered: visible before the task ends
-#endif
+    LayoutView::fence_streams();  // the streaming stores are weakly ordered: visible before the task ends
   }, 1);
 }
 

@@ -44,6 +44,40 @@ inline TopChoice choose_top_split(const core::Bin* bins, int nb, core::AreaScale
   return c;
 }
 
+/// Bins positions [begin, end) of the permutation along the three axes into bins[0, 3 * nb),
+/// their boxes in the sweep's box form (SSE on the host: one min and one max per bin update;
+/// the same values as core::bin_add), and keeps each position's three bins, a byte each, in
+/// bin_codes for the partition. Neighbours in the permutation are neighbours in space and tend
+/// to fall into the same bins, so two bin sets take turns (breaking the chain of updates
+/// through memory) and are merged after; min/max and counts make the merge exact. Where the
+/// CPU has AVX, simd_clustering::bin_wide makes the same bins with a bin's box in one register.
+inline void bin_positions(const TopView& v, std::uint32_t begin, std::uint32_t end, const core::BinFrame& frame,
+                          std::uint32_t* bin_codes, core::Bin* bins) {
+#if HLBVH_AVX_CLUSTERING
+  if (simd_clustering::wide_available()) {
+    simd_clustering::bin_wide(v.perm, v.cluster_box, v.cluster_prims, begin, end, frame, bin_codes, bins);
+    return;
+  }
+#endif
+  using Sweep = core::DefaultSweep;
+  using SweepBin = core::SweepBin<Sweep>;
+  const int nb = frame.bins;
+  SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
+  for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
+  auto bin_one = [&](SweepBin* set, std::uint32_t p) {
+    const std::uint32_t c = v.perm[p];
+    bin_codes[p] = core::bin_box(set, nb, frame, Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
+  };
+  std::uint32_t p = begin;
+  for (; p + 1 < end; p += 2) {
+    bin_one(even, p);
+    bin_one(odd, p + 1);
+  }
+  if (p < end) bin_one(even, p);
+  for (int i = 0; i < 3 * nb; ++i)
+    bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
+}
+
 class TopBlockBuilder {
  public:
   /// Nodes on a path of larger children that one call builds by its loop (below).
@@ -94,37 +128,9 @@ class TopBlockBuilder {
     const std::uint32_t k = end - begin;
     const int nb = v_.bins;
     const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
-
-    // Step: bins along the three axes, their boxes in the sweep's box form (SSE on the host:
-    // one min and one max per bin update; the same values as core::bin_add). Neighbours in the
-    // permutation are neighbours in space and tend to fall into the same bins, so two bin sets
-    // take turns (breaking the chain of updates through memory) and are merged after; min/max
-    // and counts make the merge exact. Each position keeps its three bins, a byte each, for the
-    // partition. Where the CPU has AVX, simd_clustering::bin_wide makes the same bins with a
-    // bin's box in one register.
+    // Step: the bins along the three axes (bin_positions).
     core::Bin bins[3 * core::kMaxBins];
-#if HLBVH_AVX_CLUSTERING
-    if (simd_clustering::wide_available()) {
-      simd_clustering::bin_wide(v_.perm, v_.cluster_box, v_.cluster_prims, begin, end, frame, bin_codes_, bins);
-    } else
-#endif
-    {
-      using SweepBin = core::SweepBin<Sweep>;
-      SweepBin even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
-      for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
-      auto bin_one = [&](SweepBin* set, std::uint32_t p) {
-        const std::uint32_t c = v_.perm[p];
-        bin_codes_[p] = core::bin_box(set, nb, frame, Sweep::load(v_.cluster_box[c]), v_.cluster_prims[c]);
-      };
-      std::uint32_t p = begin;
-      for (; p + 1 < end; p += 2) {
-        bin_one(even, p);
-        bin_one(odd, p + 1);
-      }
-      if (p < end) bin_one(even, p);
-      for (int i = 0; i < 3 * nb; ++i)
-        bins[i] = {Sweep::aabb(Sweep::merge(even[i].box, odd[i].box)), even[i].count + odd[i].count};
-    }
+    bin_positions(v_, begin, end, frame, bin_codes_, bins);
     const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
 
     // Step: stable partition in one pass: lefts move down in place (never past their reader),

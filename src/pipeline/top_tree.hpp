@@ -61,7 +61,6 @@ class TopTreeBuilder {
 
  private:
   using Sweep = core::DefaultSweep;
-  using SweepBin = core::SweepBin<Sweep>;
   static constexpr std::uint32_t kChunk = B::kTopWideChunk;
 
   /// TopBlockBuilder::split with every thread: bins per chunk, merged exactly (min/max and
@@ -74,24 +73,19 @@ class TopTreeBuilder {
     const std::uint32_t begin = t.begin, end = t.end;
     auto chunk_end = [=](std::uint32_t c) { return begin + (c + 1) * kChunk < end ? begin + (c + 1) * kChunk : end; };
 
-    // Step: each chunk's bins.
-    std::vector<SweepBin> chunk_bins(static_cast<std::size_t>(chunks) * 3 * nb, SweepBin::empty());
+    // Step: each chunk's bins (bin_positions, as one thread's task bins), then their sum.
+    std::vector<core::Bin> chunk_bins(static_cast<std::size_t>(chunks) * 3 * nb);
     be_.for_each(chunks, [&](std::uint32_t c) {
-      SweepBin* set = chunk_bins.data() + static_cast<std::size_t>(c) * 3 * nb;
-      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) {
-        const std::uint32_t cl = v_.perm[p];
-        bin_codes_[p] = core::bin_box(set, nb, frame, Sweep::load(v_.cluster_box[cl]), v_.cluster_prims[cl]);
-      }
+      bin_positions(v_, begin + c * kChunk, chunk_end(c), frame, bin_codes_,
+                    chunk_bins.data() + static_cast<std::size_t>(c) * 3 * nb);
     }, 1);
-    core::Bin bins[3 * core::kMaxBins] = {};  // (a rare step: the zeroing costs nothing)
+    core::Bin bins[3 * core::kMaxBins];
     for (int i = 0; i < 3 * nb; ++i) {
-      SweepBin sum = SweepBin::empty();
+      bins[i] = core::empty_bin();
       for (std::uint32_t c = 0; c < chunks; ++c) {
-        const SweepBin& b = chunk_bins[static_cast<std::size_t>(c) * 3 * nb + i];
-        sum.box = Sweep::merge(sum.box, b.box);
-        sum.count += b.count;
+        const core::Bin& b = chunk_bins[static_cast<std::size_t>(c) * 3 * nb + i];
+        bins[i] = {core::merge(bins[i].box, b.box), bins[i].count + b.count};
       }
-      bins[i] = {Sweep::aabb(sum.box), sum.count};
     }
     const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
 
