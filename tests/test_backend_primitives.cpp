@@ -64,6 +64,28 @@ void check_sort(std::uint32_t n, int bits, std::uint32_t seed, int random_bits =
   expect_stable_sort(keys, bits, "n=" + std::to_string(n) + " bits=" + std::to_string(bits));
 }
 
+// The in-cache sort of the wide sort's phase-1 buckets scatters the two halves of its items
+// from separate offsets: odd and even sizes, runs of equal digits (neighbours that share a
+// digit, as Morton order makes them), equal keys and keys that vary in a few bits only.
+TEST(BackendSort, InCacheSortOfBothHalvesMatchesSort) {
+  std::mt19937_64 rng(29);
+  for (int trial = 0; trial < 400; ++trial) {
+    const auto m = static_cast<std::uint32_t>(1 + rng() % (trial % 10 == 0 ? 5000 : 300));
+    const int key_bits = 1 + static_cast<int>(rng() % 32);
+    const std::uint64_t key_mask = key_bits == 32 ? 0xffffffffull : (1ull << key_bits) - 1;
+    std::vector<std::uint64_t> items(m), spare(m);
+    std::uint64_t key = rng() & key_mask;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      if (rng() % 3 != 0) key = rng() & key_mask;  // else a neighbour with the same key
+      items[j] = key << 32 | j;
+    }
+    std::vector<std::uint64_t> want = items;
+    std::sort(want.begin(), want.end());
+    cpu::sort_items_in_cache(items.data(), spare.data(), m);
+    ASSERT_EQ(items, want) << "trial " << trial << " m " << m << " key bits " << key_bits;
+  }
+}
+
 TEST(BackendSort, ThirtyBitKeysMatchStableSort) {
   for (std::uint32_t n : {0u, 1u, 2u, 3u, 100u, 4097u, 65536u, 300001u}) check_sort<std::uint32_t>(n, 30, n + 1);
 }

@@ -174,8 +174,15 @@ std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit
 /// Sorts a[0, m) ascending in cache, with spare[0, m) as the other buffer: insertion for a few
 /// items, else LSD passes over the bits that vary among them, digits sized to m. Items are
 /// unique when an index rides in the low word, so ascending order is the stable order by key.
+///
+/// Neighbouring items often share a digit (Morton order follows the mesh), and then each
+/// counter's increment waits for the previous one's store. So each pass counts and scatters
+/// the two halves of its items in one loop, the second half from its own counters and offsets
+/// (after the first half's items of each digit): two independent chains, and the order stays
+/// stable.
 inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uint32_t m) {
   constexpr std::uint32_t kInsertionItems = 16;
+  constexpr int kMaxDigit = 11;
   if (m <= kInsertionItems) {
     core::insertion_sort(a, m);
     return;
@@ -189,25 +196,39 @@ inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uin
   if (varying == 0) return;                     // equal keys: already in index order
   const int lo = __builtin_ctzll(varying), hi = 64 - __builtin_clzll(varying);
   int digit = 4;
-  while (digit < 11 && (1u << digit) < m) ++digit;
+  while (digit < kMaxDigit && (1u << digit) < m) ++digit;
   const int passes = (hi - lo + digit - 1) / digit;
   digit = (hi - lo + passes - 1) / passes;
-  std::uint32_t count[1u << 11];
+  const std::uint32_t buckets = 1u << digit, mask = buckets - 1;
+  const std::uint32_t half = m / 2;  // the odd last item belongs to the second half
+  std::uint32_t first[1u << kMaxDigit], second[1u << kMaxDigit];
   std::uint64_t* src = a;
   std::uint64_t* dst = spare;
   for (int p = 0; p < passes; ++p) {
-    const int shift = 32 + lo + p * digit;
-    const std::uint32_t mask = (1u << digit) - 1;
     if (((varying >> (lo + p * digit)) & mask) == 0) continue;
-    std::fill(count, count + mask + 1, 0u);
-    for (std::uint32_t j = 0; j < m; ++j) ++count[(src[j] >> shift) & mask];
-    std::uint32_t sum = 0;
-    for (std::uint32_t d = 0; d <= mask; ++d) {
-      const std::uint32_t c = count[d];
-      count[d] = sum;
-      sum += c;
+    const int shift = 32 + lo + p * digit;
+    const std::uint64_t* s = src;  // locals: the counter stores could alias captured pointers
+    std::uint64_t* t = dst;
+    std::fill(first, first + buckets, 0u);
+    std::fill(second, second + buckets, 0u);
+    for (std::uint32_t j = 0; j < half; ++j) {
+      ++first[(s[j] >> shift) & mask];
+      ++second[(s[half + j] >> shift) & mask];
     }
-    for (std::uint32_t j = 0; j < m; ++j) dst[count[(src[j] >> shift) & mask]++] = src[j];
+    if (m & 1) ++second[(s[m - 1] >> shift) & mask];
+    std::uint32_t sum = 0;
+    for (std::uint32_t d = 0; d < buckets; ++d) {
+      const std::uint32_t c0 = first[d], c1 = second[d];
+      first[d] = sum;
+      second[d] = sum + c0;
+      sum += c0 + c1;
+    }
+    for (std::uint32_t j = 0; j < half; ++j) {
+      const std::uint64_t i0 = s[j], i1 = s[half + j];
+      t[first[(i0 >> shift) & mask]++] = i0;
+      t[second[(i1 >> shift) & mask]++] = i1;
+    }
+    if (m & 1) t[second[(s[m - 1] >> shift) & mask]++] = s[m - 1];
     std::swap(src, dst);
   }
   if (src != a) std::copy(src, src + m, a);
