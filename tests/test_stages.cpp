@@ -388,7 +388,8 @@ std::uint32_t serial_top(const State& s, std::vector<std::uint32_t>& perm, std::
   for (std::uint32_t p = b; p < e; ++p) box = core::merge(box, cbox[perm[p]]);
   const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
   std::vector<core::Bin> bins(3 * nb, core::empty_bin());
-  for (std::uint32_t p = b; p < e; ++p) {
+  // A large task bins a sample: every stride-th position from its first.
+  for (std::uint32_t p = b; p < e; p += pipeline::top_bin_stride(e - b)) {
     const core::Vec3 c = core::centroid(cbox[perm[p]]);
     for (int a = 0; a < 3; ++a)
       core::bin_add(bins[a * nb + core::bin_index(frame, c, a)], cbox[perm[p]], s.cluster_prims.data()[perm[p]]);

@@ -221,8 +221,9 @@ TEST(TopSmall, WidePassEqualsTheSsePassBitForBit) {
 }
 
 // The binning of a top task in AVX (one (-lo, hi) register a bin) against the SSE form's bins
-// (the calls TopBlockBuilder::split makes without AVX): the same bins bit for bit, the same
-// codes, duplicates and a flat axis included.
+// (the calls TopBlockBuilder::split makes without AVX): the same bins bit for bit, for every
+// position and for a sample (strides as top_bin_stride gives them, and odd ones, from a first
+// position past 0), duplicates and a flat axis included.
 TEST(TopSmall, WideBinningEqualsTheSseBinsBitForBit) {
 #if !HLBVH_AVX_CLUSTERING
   GTEST_SKIP() << "no AVX form of the binning on this host or compiler";
@@ -231,7 +232,7 @@ TEST(TopSmall, WideBinningEqualsTheSseBinsBitForBit) {
   using Sweep = core::SimdSweep;
   std::mt19937 rng(43);
   for (int trial = 0; trial < 200; ++trial) {
-    const std::uint32_t k = 2 + static_cast<std::uint32_t>(rng() % 3000);
+    const std::uint32_t k = 2 + static_cast<std::uint32_t>(rng() % (trial % 4 == 0 ? 9000 : 3000));
     ClusterSet s = random_clusters(k, rng);
     if (trial % 5 == 0)  // every centroid on one plane: a flat axis, every cluster in bin 0 there
       for (std::uint32_t c = 0; c < k; ++c) s.box[c].lo.y = s.box[c].hi.y = 2.5f;
@@ -242,14 +243,14 @@ TEST(TopSmall, WideBinningEqualsTheSseBinsBitForBit) {
     std::vector<std::uint32_t> perm(k);
     std::iota(perm.begin(), perm.end(), 0u);
     std::shuffle(perm.begin(), perm.end(), rng);
+    const std::uint32_t begin = trial % 3 == 0 ? static_cast<std::uint32_t>(rng() % k) : 0u;
+    const std::uint32_t stride = trial % 2 == 0 ? pipeline::top_bin_stride(k - begin) : 1 + static_cast<std::uint32_t>(rng() % 7);
     std::vector<core::SweepBin<Sweep>> sse(3 * static_cast<std::size_t>(nb), core::SweepBin<Sweep>::empty());
-    std::vector<std::uint32_t> want_codes(k), got_codes(k);
-    for (std::uint32_t p = 0; p < k; ++p)
-      want_codes[p] = core::bin_box(sse.data(), nb, frame, Sweep::load(s.box[perm[p]]), s.prims[perm[p]]);
+    for (std::uint32_t p = begin; p < k; p += stride)
+      core::bin_box(sse.data(), nb, frame, Sweep::load(s.box[perm[p]]), s.prims[perm[p]]);
     std::vector<core::Bin> got(3 * static_cast<std::size_t>(nb));
-    pipeline::simd_clustering::bin_wide(perm.data(), s.box.data(), s.prims.data(), 0, k, frame, got_codes.data(),
+    pipeline::simd_clustering::bin_wide(perm.data(), s.box.data(), s.prims.data(), begin, k, stride, frame,
                                         got.data());
-    ASSERT_EQ(want_codes, got_codes) << "trial " << trial;
     for (int i = 0; i < 3 * nb; ++i) {
       const core::Bin want = sse[static_cast<std::size_t>(i)].bin();
       ASSERT_EQ(want.count, got[static_cast<std::size_t>(i)].count) << "trial " << trial << " bin " << i;
@@ -308,6 +309,27 @@ TEST(TopSmall, BinIndicesOfTheThreeAxesEqualBinIndex) {
   }
 }
 
+TEST(TopSmall, BinCutSidesEqualTheBinIndexComparison) {
+  // The partition's test (core::BinCut) must send a centroid left exactly when its bin is at or
+  // below the boundary: inside the bounds, on them, past them, on a flat axis, at every valid
+  // boundary, NaN and infinities included.
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<float> coord(-4.0f, 4.0f);
+  const float odd[] = {NAN, INFINITY, -INFINITY, 0.0f, 1e-38f, -1e30f, 1e30f};
+  for (int i = 0; i < 300000; ++i) {
+    const int bins = 2 + static_cast<int>(rng() % 63);
+    core::Aabb cb{{coord(rng), coord(rng), coord(rng)}, {}};
+    cb.hi = {cb.lo.x + std::abs(coord(rng)), i % 5 == 0 ? cb.lo.y : cb.lo.y + std::abs(coord(rng)), cb.lo.z + 1.0f};
+    const core::BinFrame frame = core::make_bin_frame(cb, bins);
+    core::Vec3 c = i % 3 == 0 ? cb.hi : core::Vec3{coord(rng), coord(rng), coord(rng)};
+    if (i % 7 == 0) c.x = c.y = c.z = odd[rng() % 7];
+    const int axis = static_cast<int>(rng() % 3);
+    const int bin = static_cast<int>(rng() % static_cast<unsigned>(bins - 1));  // 0 .. bins - 2
+    ASSERT_EQ(core::make_bin_cut(frame, axis, bin).left(c), core::bin_index(frame, c, axis) <= bin)
+        << "case " << i << " axis " << axis << " bin " << bin << " of " << bins;
+  }
+}
+
 /// The same task built by plain recursion, both children after the node: what TopBlockBuilder's
 /// loop over the larger child must equal.
 void recursive_top(pipeline::TopBlockBuilder& b, const pipeline::TopView& v, std::uint32_t slot, std::uint32_t begin,
@@ -323,10 +345,9 @@ void recursive_top(pipeline::TopBlockBuilder& b, const pipeline::TopView& v, std
   const pipeline::TopSplit sp = b.split(begin, end, cb);
   const std::uint32_t id = v.node_id(sp.mid);
   v.link(slot, id);
-  v.tree.node_box[id] = sp.box;
   recursive_top(b, v, core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
   recursive_top(b, v, core::child_slot(id, 1), sp.mid, end, sp.cb[1]);
-  v.tree.update(id, false);
+  v.tree.update(id, true);
 }
 
 /// Random cluster sets, built with chains of 64 (the default) and of 1 to 3 nodes (so that
@@ -335,12 +356,13 @@ void recursive_top(pipeline::TopBlockBuilder& b, const pipeline::TopView& v, std
 TEST(TopBlock, LoopOverTheLargerChildBuildsTheRecursiveTree) {
   std::mt19937 rng(41);
   for (int trial = 0; trial < 16; ++trial) {
-    const std::uint32_t k = 65u + static_cast<std::uint32_t>(rng() % 1000);
+    // Some tasks large enough to bin a sample (top_bin_stride) at their first nodes.
+    const std::uint32_t k = 65u + static_cast<std::uint32_t>(rng() % (trial % 4 == 1 ? 8000 : 1000));
     const ClusterSet s = random_clusters(k, rng);
     const int chain = trial % 4 == 0 ? pipeline::TopBlockBuilder::kChain : 1 + trial % 3;
     auto build = [&](bool loop) {
       Result r = unbuilt(s);
-      std::vector<std::uint32_t> leaf_count = s.leaf_count, tmp(k), codes(k);
+      std::vector<std::uint32_t> leaf_count = s.leaf_count, tmp(k);
       const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
                                     s.sorted_boxes.data(), r.top_left.data(), 0u, core::CostModel{1.0f, 1.0f, 8u},
                                     kScale};
@@ -348,7 +370,7 @@ TEST(TopBlock, LoopOverTheLargerChildBuildsTheRecursiveTree) {
                                 r.external.data(), 16};
       core::Aabb cb = core::empty_box();
       for (std::uint32_t c = 0; c < k; ++c) cb = core::merge(cb, core::Aabb{s.centroid[c], s.centroid[c]});
-      pipeline::TopBlockBuilder b(v, tmp.data(), codes.data(), chain);
+      pipeline::TopBlockBuilder b(v, tmp.data(), chain);
       if (loop)
         b.build(core::external_slot(k), 0u, k, cb);
       else

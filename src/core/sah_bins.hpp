@@ -98,6 +98,24 @@ HLBVH_HD inline void bin_indices(const BinFrame& f, const Vec3& c, int out[3]) {
 #endif
 }
 
+/// The side of a boundary (bins [0, bin] go left) for a centroid, without its bin: bin_index is
+/// monotone in q (NaN and q <= 0 give bin 0, q >= bins - 1 the last), so bin_index <= bin is
+/// exactly q < bin + 1 for every q, NaN included, given bin <= bins - 2 (every valid boundary).
+/// One multiply-add chain and a compare: the partition's test of every item.
+struct BinCut {
+  int axis;
+  float half_lo, inv_half, bins, limit;
+
+  HLBVH_HD bool left(const Vec3& c) const {
+    const float t = (get(c, axis) * 0.5f - half_lo) * inv_half;  // bin_index's operations
+    return !(t * bins >= limit);
+  }
+};
+
+HLBVH_HD inline BinCut make_bin_cut(const BinFrame& f, int axis, int bin) {
+  return {axis, get(f.half_lo, axis), get(f.inv_half, axis), static_cast<float>(f.bins), static_cast<float>(bin + 1)};
+}
+
 /// bin_indices of the centroid of a box in a sweep's form (core::centroid's values: lo / 2 +
 /// hi / 2), for loops that hold the box already.
 HLBVH_HD inline void bin_indices_of_box(const BinFrame& f, const ScalarSweep::Box& b, int out[3]) {
@@ -109,26 +127,15 @@ inline void bin_indices_of_box(const BinFrame& f, const SimdSweep::Box& b, int o
 }
 #endif
 
-/// A position's bins on the three axes in one word, axis a in byte a (kept for the partition).
-HLBVH_HD inline std::uint32_t pack_bins(const int bin[3]) {
-  static_assert(kMaxBins <= 256, "a bin index fits a byte");
-  return static_cast<std::uint32_t>(bin[0]) | static_cast<std::uint32_t>(bin[1]) << 8 |
-         static_cast<std::uint32_t>(bin[2]) << 16;
-}
-
-/// The bin on `axis` of a pack_bins word.
-HLBVH_HD inline int bin_of(std::uint32_t packed, int axis) { return static_cast<int>((packed >> (8 * axis)) & 0xffu); }
-
 /// Adds an item, binned by the centroid of its box (core::centroid's values), with its box and
 /// weight to its bin on each of the three axes; `bins` holds the axes' bins one after another,
-/// `nb` each. Returns the three bins as pack_bins does.
+/// `nb` each.
 template <class Sweep>
-HLBVH_HD inline std::uint32_t bin_box(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const typename Sweep::Box& box,
-                                      std::uint32_t weight) {
+HLBVH_HD inline void bin_box(SweepBin<Sweep>* bins, int nb, const BinFrame& f, const typename Sweep::Box& box,
+                             std::uint32_t weight) {
   int bin[3];
   bin_indices_of_box(f, box, bin);
   for (int a = 0; a < 3; ++a) bins[a * nb + bin[a]].add(box, weight);
-  return pack_bins(bin);
 }
 
 /// The best boundary: left child = bins [0, bin], right child = bins (bin, bins).

@@ -41,11 +41,12 @@ void bottom_bounds(B& be, BuildState<B, Key>& s) {
   });
 }
 
-/// Top level: subtrees of the top nodes built level by level (their boxes come from the bins).
+/// Top level: boxes and subtrees of the top nodes built level by level (a sampled task's bins
+/// do not cover all of its clusters, so the boxes come from the children).
 template <class B, class Key>
 void top_bounds(B& be, BuildState<B, Key>& s) {
   if (s.top_level_offsets.size() < 2) return;
-  update_levels_bottom_up(be, tree_view(s), s.top_levels.data(), s.top_level_offsets, false);
+  update_levels_bottom_up(be, tree_view(s), s.top_levels.data(), s.top_level_offsets, true);
 }
 
 }  // namespace hlbvh::pipeline

@@ -72,15 +72,20 @@ struct AtomicBinArray {
 struct TopDecision {
   int axis;  // -1: no useful boundary, split by count
   int bin;
-  core::Aabb box;
 };
 
-/// Whether the cluster at position p of task t goes to the left child; `bin_codes[p]` holds the
-/// bins it was binned into (core::pack_bins).
-HLBVH_HD inline bool goes_left(const std::uint32_t* bin_codes, const TopTask& t, const TopDecision& d,
-                               std::uint32_t p) {
+/// Whether the cluster at position p of task t, whose centroid is `c`, goes to the left child:
+/// by the bin of its centroid on the chosen axis (TopChoice::left's rule; `cut` is the task's
+/// core::make_bin_cut of the decision).
+HLBVH_HD inline bool goes_left(const TopTask& t, const TopDecision& d, const core::BinCut& cut, std::uint32_t p,
+                               const core::Vec3& c) {
   if (d.axis < 0) return p - t.begin < (t.end - t.begin) / 2;
-  return core::bin_of(bin_codes[p], d.axis) <= d.bin;
+  return cut.left(c);
+}
+
+/// The cut of task t's decision (unused when it splits by count).
+HLBVH_HD inline core::BinCut decision_cut(const TopTask& t, const TopDecision& d, int nb) {
+  return core::make_bin_cut(core::make_bin_frame(t.cbounds, nb), d.axis < 0 ? 0 : d.axis, d.bin);
 }
 
 /// Index of the task that owns chunk j: the last task whose first chunk is <= j.
@@ -114,8 +119,6 @@ void emit_top(B& be, BuildState<B, Key>& s) {
 
   auto perm = be.template alloc<std::uint32_t>(C);
   auto tmp = be.template alloc<std::uint32_t>(C);
-  // The bins of each position, kept by the binning for the partition.
-  auto bin_codes = be.template alloc<std::uint32_t>(C);
   const TopView v{tree_view(s),       perm.data(),       s.cluster_box.data(), s.cluster_centroid.data(),
                   s.cluster_prims.data(), s.external.data(), nb};
   std::uint32_t* pm = perm.data();
@@ -133,7 +136,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     // Backends whose threads build top tasks depth-first (the CPU): the same tree by recursion
     // (top_tree.hpp), subtree records included; no level lists (top_level_offsets stays empty).
     const std::uint32_t wide_min = std::max(serial_max + 1, C / be.threads());
-    TopTreeBuilder<B>(be, v, tmp.data(), bin_codes.data(), s.parallel.data(), serial_max, wide_min).build(root_task);
+    TopTreeBuilder<B>(be, v, tmp.data(), s.parallel.data(), serial_max, wide_min).build(root_task);
     s.root = be.read(s.external.data() + C);
     return;
   }
@@ -147,7 +150,6 @@ void emit_top(B& be, BuildState<B, Key>& s) {
   TopTask* cur = queue_a.data();
   TopTask* next = queue_b.data();
   std::uint32_t* tp = tmp.data();
-  std::uint32_t* codes = bin_codes.data();
   std::uint32_t count = 1;
   while (count > 0) {
     const TopTask* in = cur;
@@ -178,7 +180,8 @@ void emit_top(B& be, BuildState<B, Key>& s) {
     const std::uint32_t* cbeg = chunk_begin.data();
     const std::uint32_t* rank = big_rank.data();
 
-    // Step: bin every chunk, then merge its bins into its task's with atomics.
+    // Step: bin every chunk (the positions a large task's sample holds: top_bin_stride), then
+    // merge its bins into its task's with atomics.
     auto bins = be.template alloc<AtomicBin>(static_cast<std::size_t>(nbig) * 3 * nb);
     AtomicBin* gb = bins.data();
     be.for_each(nbig * 3 * nb, [=] HLBVH_LAMBDA(std::uint32_t i) { gb[i] = empty_atomic_bin(); });
@@ -189,20 +192,22 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t p0 = t.begin + (j - cbeg[ti]) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       AtomicBin* tb = gb + static_cast<std::size_t>(rank[ti]) * 3 * nb;
+      const std::uint32_t stride = top_bin_stride(t.end - t.begin);
+      const std::uint32_t first = first_binned(t.begin, p0, stride);
       if (CH == 1) {  // not `if constexpr`: nvcc's extended lambdas cannot first-capture there
+        if (first != p0) return;  // not in the sample
         const std::uint32_t c = v.perm[p0];
         const core::Bin one{v.cluster_box[c], v.cluster_prims[c]};
         int bin[3];
         core::bin_indices(frame, v.cluster_centroid[c], bin);
         for (int a = 0; a < 3; ++a) atomic_merge(tb + a * nb + bin[a], one);
-        codes[p0] = core::pack_bins(bin);
       } else {
         // Local bins in the backend's box form (SSE on the host), merged once per chunk.
         core::SweepBin<Sweep> local[3 * core::kMaxBins];
         for (int i = 0; i < 3 * nb; ++i) local[i] = core::SweepBin<Sweep>::empty();
-        for (std::uint32_t p = p0; p < p1; ++p) {
+        for (std::uint32_t p = first; p < p1; p += stride) {
           const std::uint32_t c = v.perm[p];
-          codes[p] = core::bin_box(local, nb, frame, Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
+          core::bin_box(local, nb, frame, Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
         }
         for (int i = 0; i < 3 * nb; ++i) atomic_merge(tb + i, local[i].bin());
       }
@@ -215,8 +220,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       if (!isbig[i]) return;
       const AtomicBin* tb = gb + static_cast<std::size_t>(rank[i]) * 3 * nb;
       const core::BinSplit split = core::best_bin_split_at(AtomicBinArray{tb, nb}, nb, v.tree.scale);
-      TopDecision d{-1, 0, core::empty_box()};
-      for (int k = 0; k < nb; ++k) d.box = core::merge(d.box, decode(tb[k]).box);
+      TopDecision d{-1, 0};
       if (split.valid) {
         d.axis = split.axis;
         d.bin = split.bin;
@@ -232,10 +236,11 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
       const TopTask t = in[ti];
       const TopDecision d = dec[rank[ti]];
+      const core::BinCut cut = decision_cut(t, d, nb);
       const std::uint32_t p0 = t.begin + (j - cbeg[ti]) * CH;
       const std::uint32_t p1 = p0 + CH < t.end ? p0 + CH : t.end;
       std::uint32_t c = 0;
-      for (std::uint32_t p = p0; p < p1; ++p) c += goes_left(codes, t, d, p) ? 1u : 0u;
+      for (std::uint32_t p = p0; p < p1; ++p) c += goes_left(t, d, cut, p, v.cluster_centroid[v.perm[p]]) ? 1u : 0u;
       lc[j] = c;
     }, 1);
     const std::uint32_t total_left = be.exclusive_scan(lc, left_begin.data(), total_chunks);
@@ -250,6 +255,7 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       const std::uint32_t ti = owner_of_chunk(cbeg, tasks, j);
       const TopTask t = in[ti];
       const TopDecision d = dec[rank[ti]];
+      const core::BinCut cut = decision_cut(t, d, nb);
       const std::uint32_t first = cbeg[ti];
       const std::uint32_t nleft = lb[first + nch[ti]] - lb[first];
       const std::uint32_t p0 = t.begin + (j - first) * CH;
@@ -257,11 +263,12 @@ void emit_top(B& be, BuildState<B, Key>& s) {
       std::uint32_t l = lb[j] - lb[first];  // lefts before this chunk within the task
       core::SideBounds<Sweep> side_cb;  // each side's centroid bounds (SSE on the host)
       for (std::uint32_t p = p0; p < p1; ++p) {
-        const bool to_left = goes_left(codes, t, d, p);
-        const std::uint32_t dst = to_left ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
         const std::uint32_t c = v.perm[p];
+        const core::Vec3 centroid = v.cluster_centroid[c];
+        const bool to_left = goes_left(t, d, cut, p, centroid);
+        const std::uint32_t dst = to_left ? t.begin + l++ : t.begin + nleft + (p - t.begin - l);
         tp[dst] = c;
-        side_cb.add(to_left, v.cluster_centroid[c]);
+        side_cb.add(to_left, centroid);
       }
       for (int side = 0; side < 2; ++side) {
         const core::Aabb cb = side_cb.aabb(side);
@@ -286,12 +293,10 @@ void emit_top(B& be, BuildState<B, Key>& s) {
           level[i] = core::kInvalid;
           if (!isbig[i]) return out;
           const TopTask t = in[i];
-          const TopDecision d = dec[rank[i]];
           const std::uint32_t first = cbeg[i];
           const std::uint32_t m = t.begin + (lb[first + nch[i]] - lb[first]);
           const std::uint32_t id = v.node_id(m);
           v.link(t.slot, id);
-          v.tree.node_box[id] = d.box;
           level[i] = id;
           parallel[id] = kLevelNode;
           const std::uint32_t lo[2] = {t.begin, m}, hi[2] = {m, t.end};

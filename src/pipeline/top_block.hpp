@@ -14,48 +14,64 @@
 
 namespace hlbvh::pipeline {
 
-/// One node of a top task: where the stable partition cut its positions, the node's box and
-/// each side's centroid bounds (exact).
+/// Tasks of at least twice this many clusters bin a sample of about this many: every
+/// stride-th position from the task's first. Binning all of them made the binned levels
+/// O(C log C); the sample's boundary costs about what the full bins' does (SAH / sweep within
+/// half a percent either way on the meshes measured, docs/PERFORMANCE.md change 89), and the
+/// partition still places every cluster by its own centroid.
+inline constexpr std::uint32_t kTopBinSample = 1024;
+
+/// The binning stride of a task of k clusters (1: every position).
+HLBVH_HD inline std::uint32_t top_bin_stride(std::uint32_t k) {
+  return k >= 2 * kTopBinSample ? k / kTopBinSample : 1u;
+}
+
+/// The first position at or after p that a task starting at `begin` bins with `stride`.
+HLBVH_HD inline std::uint32_t first_binned(std::uint32_t begin, std::uint32_t p, std::uint32_t stride) {
+  return begin + (p - begin + stride - 1) / stride * stride;
+}
+
+/// One node of a top task: where the stable partition cut its positions and each side's
+/// centroid bounds (exact). The node's box comes from its children once they are built
+/// (TreeView::update): a sampled task's bins do not cover every cluster.
 struct TopSplit {
   std::uint32_t mid;
-  core::Aabb box;
   core::Aabb cb[2];
 };
 
-/// A node's boundary as the binning chose it: the node's box (the bins' union) and which of
-/// the task's positions go left.
+/// A node's boundary as the binning chose it, and which of the task's positions go left.
 struct TopChoice {
-  core::BinSplit split;
-  core::Aabb box;
+  bool valid;  // false: no boundary separates anything; split by count
+  core::BinCut cut;
   std::uint32_t begin, k;  // the task's first position and size
 
-  /// Whether position q, binned into `code` (core::pack_bins), goes left: by its bin, or by
-  /// count where no boundary separates anything (as the level pass).
-  [[nodiscard]] bool left(std::uint32_t q, std::uint32_t code) const {
-    return split.valid ? core::bin_of(code, split.axis) <= split.bin : q - begin < k / 2;
+  /// Whether position q, whose cluster's centroid is `c`, goes left: by the centroid's bin on
+  /// the chosen axis (the bin it was, or would have been, binned into), or by count where no
+  /// boundary separates anything (as the level pass).
+  [[nodiscard]] bool left(std::uint32_t q, const core::Vec3& c) const {
+    return valid ? cut.left(c) : q - begin < k / 2;
   }
 };
 
 /// The choice from a task's 3 * nb merged bins.
-inline TopChoice choose_top_split(const core::Bin* bins, int nb, core::AreaScale scale, std::uint32_t begin,
-                                  std::uint32_t k) {
-  TopChoice c{core::best_bin_split(bins, nb, scale), core::empty_box(), begin, k};
-  for (int i = 0; i < nb; ++i) c.box = core::merge(c.box, bins[i].box);
-  return c;
+inline TopChoice choose_top_split(const core::Bin* bins, const core::BinFrame& frame, core::AreaScale scale,
+                                  std::uint32_t begin, std::uint32_t k) {
+  const core::BinSplit split = core::best_bin_split(bins, frame.bins, scale);
+  return {split.valid, core::make_bin_cut(frame, split.axis, split.bin), begin, k};
 }
 
-/// Bins positions [begin, end) of the permutation along the three axes into bins[0, 3 * nb),
-/// their boxes in the sweep's box form (SSE on the host: one min and one max per bin update;
-/// the same values as core::bin_add), and keeps each position's three bins, a byte each, in
-/// bin_codes for the partition. Neighbours in the permutation are neighbours in space and tend
-/// to fall into the same bins, so two bin sets take turns (breaking the chain of updates
-/// through memory) and are merged after; min/max and counts make the merge exact. Where the
-/// CPU has AVX, simd_clustering::bin_wide makes the same bins with a bin's box in one register.
-inline void bin_positions(const TopView& v, std::uint32_t begin, std::uint32_t end, const core::BinFrame& frame,
-                          std::uint32_t* bin_codes, core::Bin* bins) {
+/// Bins positions begin, begin + stride, ... (below end) of the permutation along the three
+/// axes into bins[0, 3 * nb), their boxes in the sweep's box form (SSE on the host: one min and
+/// one max per bin update; the same values as core::bin_add). Neighbours in the permutation are
+/// neighbours in space and tend to fall into the same bins, so two bin sets take turns
+/// (breaking the chain of updates through memory) and are merged after; min/max and counts
+/// make the merge exact. Where the CPU has AVX, simd_clustering::bin_wide makes the same bins
+/// with a bin's box in one register.
+inline void bin_positions(const TopView& v, std::uint32_t begin, std::uint32_t end, std::uint32_t stride,
+                          const core::BinFrame& frame, core::Bin* bins) {
 #if HLBVH_AVX_CLUSTERING
   if (simd_clustering::wide_available()) {
-    simd_clustering::bin_wide(v.perm, v.cluster_box, v.cluster_prims, begin, end, frame, bin_codes, bins);
+    simd_clustering::bin_wide(v.perm, v.cluster_box, v.cluster_prims, begin, end, stride, frame, bins);
     return;
   }
 #endif
@@ -66,12 +82,12 @@ inline void bin_positions(const TopView& v, std::uint32_t begin, std::uint32_t e
   for (int i = 0; i < 3 * nb; ++i) even[i] = odd[i] = SweepBin::empty();
   auto bin_one = [&](SweepBin* set, std::uint32_t p) {
     const std::uint32_t c = v.perm[p];
-    bin_codes[p] = core::bin_box(set, nb, frame, Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
+    core::bin_box(set, nb, frame, Sweep::load(v.cluster_box[c]), v.cluster_prims[c]);
   };
   std::uint32_t p = begin;
-  for (; p + 1 < end; p += 2) {
+  for (; p + stride < end; p += 2 * stride) {
     bin_one(even, p);
-    bin_one(odd, p + 1);
+    bin_one(odd, p + stride);
   }
   if (p < end) bin_one(even, p);
   for (int i = 0; i < 3 * nb; ++i)
@@ -83,10 +99,10 @@ class TopBlockBuilder {
   /// Nodes on a path of larger children that one call builds by its loop (below).
   static constexpr int kChain = 64;
 
-  /// `tmp` and `bin_codes` have a slot for every position of the permutation (tasks own
-  /// disjoint ranges). `chain`: at most kChain; less only to test the recursion past a chain.
-  TopBlockBuilder(const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes, int chain = kChain)
-      : v_(v), tmp_(tmp), bin_codes_(bin_codes), chain_(chain < 1 ? 1 : chain > kChain ? kChain : chain) {}
+  /// `tmp` has a slot for every position of the permutation (tasks own disjoint ranges).
+  /// `chain`: at most kChain; less only to test the recursion past a chain.
+  explicit TopBlockBuilder(const TopView& v, std::uint32_t* tmp, int chain = kChain)
+      : v_(v), tmp_(tmp), chain_(chain < 1 ? 1 : chain > kChain ? kChain : chain) {}
 
   /// Builds the task over permutation positions [begin, end) whose clusters' centroids lie in
   /// `cbounds` (exact), linking its root into `slot`. Each node's smaller child is built by
@@ -100,7 +116,6 @@ class TopBlockBuilder {
       const TopSplit sp = split(begin, end, cbounds);
       const std::uint32_t id = v_.node_id(sp.mid);
       v_.link(slot, id);
-      v_.tree.node_box[id] = sp.box;
       chain[depth++] = id;
       if (sp.mid - begin <= end - sp.mid) {
         build(core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
@@ -120,18 +135,17 @@ class TopBlockBuilder {
       v_.link(slot, v_.external[v_.perm[begin]]);
     else
       build_small_top(v_, slot, begin, end);
-    while (depth > 0) v_.tree.update(chain[--depth], false);
+    while (depth > 0) v_.tree.update(chain[--depth], true);
   }
 
   /// The binned SAH node over positions [begin, end) (at least two), its positions partitioned.
   TopSplit split(std::uint32_t begin, std::uint32_t end, const core::Aabb& cbounds) {
     const std::uint32_t k = end - begin;
-    const int nb = v_.bins;
-    const core::BinFrame frame = core::make_bin_frame(cbounds, nb);
-    // Step: the bins along the three axes (bin_positions).
+    const core::BinFrame frame = core::make_bin_frame(cbounds, v_.bins);
+    // Step: the bins along the three axes, of a sample when the task is large (bin_positions).
     core::Bin bins[3 * core::kMaxBins];
-    bin_positions(v_, begin, end, frame, bin_codes_, bins);
-    const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
+    bin_positions(v_, begin, end, top_bin_stride(k), frame, bins);
+    const TopChoice choice = choose_top_split(bins, frame, v_.tree.scale, begin, k);
 
     // Step: stable partition in one pass: lefts move down in place (never past their reader),
     // rights wait in tmp; each side's centroid bounds on the way.
@@ -139,22 +153,22 @@ class TopBlockBuilder {
     std::uint32_t l = 0, r = 0;
     for (std::uint32_t q = begin; q < end; ++q) {
       const std::uint32_t c = v_.perm[q];
-      const bool left = choice.left(q, bin_codes_[q]);
+      const core::Vec3 centroid = v_.cluster_centroid[c];
+      const bool left = choice.left(q, centroid);
       if (left)
         v_.perm[begin + l++] = c;
       else
         tmp_[begin + r++] = c;
-      side_cb.add(left, v_.cluster_centroid[c]);
+      side_cb.add(left, centroid);
     }
     for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + l + j] = tmp_[begin + j];
-    return {begin + l, choice.box, {side_cb.aabb(0), side_cb.aabb(1)}};
+    return {begin + l, {side_cb.aabb(0), side_cb.aabb(1)}};
   }
 
  private:
   using Sweep = core::DefaultSweep;
   const TopView& v_;
   std::uint32_t* tmp_;
-  std::uint32_t* bin_codes_;
   int chain_;
 };
 

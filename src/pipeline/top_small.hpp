@@ -157,10 +157,10 @@ bool wide_available();
 /// The pass over n items in 8-wide vectors (backend/cpu/clustering_avx.cpp): the SSE pass's
 /// results bit for bit, emit_top 4-5% faster on the robot and the bunny.
 void find_nearest_wide(const WideItems& items, std::uint32_t n, float inv_scale);
-/// A top task's binning (TopBlockBuilder::split's) with each bin's box as (-lo, hi) in one AVX
-/// register: the same bins and codes.
+/// A top task's binning of positions begin, begin + stride, ... below end (bin_positions in
+/// top_block.hpp) with each bin's box as (-lo, hi) in one AVX register: the same bins.
 void bin_wide(const std::uint32_t* perm, const core::Aabb* cluster_box, const std::uint32_t* cluster_prims,
-              std::uint32_t begin, std::uint32_t end, const core::BinFrame& frame, std::uint32_t* bin_codes,
+              std::uint32_t begin, std::uint32_t end, std::uint32_t stride, const core::BinFrame& frame,
               core::Bin* bins);
 #endif
 

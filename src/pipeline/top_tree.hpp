@@ -30,10 +30,9 @@ class TopTreeBuilder {
   /// Tasks of at most `serial_max` clusters go to one thread; those of at least `wide_min` are
   /// split by all threads. `parallel` flags the nodes made here kLevelNode: finalize walks
   /// them apart from the one-thread subtrees below.
-  TopTreeBuilder(B& be, const TopView& v, std::uint32_t* tmp, std::uint32_t* bin_codes, std::uint8_t* parallel,
-                 std::uint32_t serial_max, std::uint32_t wide_min)
-      : be_(be), v_(v), tmp_(tmp), bin_codes_(bin_codes), parallel_(parallel), serial_max_(serial_max),
-        wide_min_(wide_min) {}
+  TopTreeBuilder(B& be, const TopView& v, std::uint32_t* tmp, std::uint8_t* parallel, std::uint32_t serial_max,
+                 std::uint32_t wide_min)
+      : be_(be), v_(v), tmp_(tmp), parallel_(parallel), serial_max_(serial_max), wide_min_(wide_min) {}
 
   void build(TopTask t) {
     // Should a split throw, the group's destructor cancels and waits for the tasks it runs.
@@ -42,10 +41,9 @@ class TopTreeBuilder {
     while (t.end - t.begin > serial_max_) {
       const TopSplit sp = t.end - t.begin >= wide_min_
                               ? split_wide(t)
-                              : TopBlockBuilder(v_, tmp_, bin_codes_).split(t.begin, t.end, t.cbounds);
+                              : TopBlockBuilder(v_, tmp_).split(t.begin, t.end, t.cbounds);
       const std::uint32_t id = v_.node_id(sp.mid);
       v_.link(t.slot, id);
-      v_.tree.node_box[id] = sp.box;
       parallel_[id] = kLevelNode;
       path.push_back(id);
       const TopTask left{core::child_slot(id, 0), t.begin, sp.mid, 0u, sp.cb[0]};
@@ -54,9 +52,9 @@ class TopTreeBuilder {
       smaller.run([this, task = left_smaller ? left : right] { build(task); });
       t = left_smaller ? right : left;
     }
-    TopBlockBuilder(v_, tmp_, bin_codes_).build(t.slot, t.begin, t.end, t.cbounds);
+    TopBlockBuilder(v_, tmp_).build(t.slot, t.begin, t.end, t.cbounds);
     smaller.wait();
-    for (std::size_t i = path.size(); i-- > 0;) v_.tree.update(path[i], false);
+    for (std::size_t i = path.size(); i-- > 0;) v_.tree.update(path[i], true);
   }
 
  private:
@@ -64,7 +62,8 @@ class TopTreeBuilder {
   static constexpr std::uint32_t kChunk = B::kTopWideChunk;
 
   /// TopBlockBuilder::split with every thread: bins per chunk, merged exactly (min/max and
-  /// counts), the same choice, then a stable partition through tmp by per-chunk left counts.
+  /// counts), the same choice, then a stable partition through tmp by per-chunk left counts. A
+  /// sampled task's bins (a thousand or two positions) are one thread's work.
   TopSplit split_wide(const TopTask& t) {
     const std::uint32_t k = t.end - t.begin;
     const std::uint32_t chunks = (k + kChunk - 1) / kChunk;
@@ -73,26 +72,32 @@ class TopTreeBuilder {
     const std::uint32_t begin = t.begin, end = t.end;
     auto chunk_end = [=](std::uint32_t c) { return begin + (c + 1) * kChunk < end ? begin + (c + 1) * kChunk : end; };
 
-    // Step: each chunk's bins (bin_positions, as one thread's task bins), then their sum.
-    std::vector<core::Bin> chunk_bins(static_cast<std::size_t>(chunks) * 3 * nb);
-    be_.for_each(chunks, [&](std::uint32_t c) {
-      bin_positions(v_, begin + c * kChunk, chunk_end(c), frame, bin_codes_,
-                    chunk_bins.data() + static_cast<std::size_t>(c) * 3 * nb);
-    }, 1);
+    // Step: the bins (bin_positions): of the sample, or of each chunk (as one thread's task
+    // bins) and then their sum.
     core::Bin bins[3 * core::kMaxBins];
-    for (int i = 0; i < 3 * nb; ++i) {
-      bins[i] = core::empty_bin();
-      for (std::uint32_t c = 0; c < chunks; ++c) {
-        const core::Bin& b = chunk_bins[static_cast<std::size_t>(c) * 3 * nb + i];
-        bins[i] = {core::merge(bins[i].box, b.box), bins[i].count + b.count};
+    const std::uint32_t stride = top_bin_stride(k);
+    if (stride > 1) {
+      bin_positions(v_, begin, end, stride, frame, bins);
+    } else {
+      std::vector<core::Bin> chunk_bins(static_cast<std::size_t>(chunks) * 3 * nb);
+      be_.for_each(chunks, [&](std::uint32_t c) {
+        bin_positions(v_, begin + c * kChunk, chunk_end(c), 1, frame,
+                      chunk_bins.data() + static_cast<std::size_t>(c) * 3 * nb);
+      }, 1);
+      for (int i = 0; i < 3 * nb; ++i) {
+        bins[i] = core::empty_bin();
+        for (std::uint32_t c = 0; c < chunks; ++c) {
+          const core::Bin& b = chunk_bins[static_cast<std::size_t>(c) * 3 * nb + i];
+          bins[i] = {core::merge(bins[i].box, b.box), bins[i].count + b.count};
+        }
       }
     }
-    const TopChoice choice = choose_top_split(bins, nb, v_.tree.scale, begin, k);
+    const TopChoice choice = choose_top_split(bins, frame, v_.tree.scale, begin, k);
 
     // Step: stable partition: each chunk's lefts counted, scanned, then every cluster written
     // to its place in tmp, each side's centroid bounds on the way; then back into perm.
-    const std::uint32_t* codes = bin_codes_;
-    auto goes_left = [=](std::uint32_t p) { return choice.left(p, codes[p]); };
+    const TopView& v = v_;
+    auto goes_left = [&choice, &v](std::uint32_t p) { return choice.left(p, v.cluster_centroid[v.perm[p]]); };
     std::vector<std::uint32_t> lefts(chunks + 1, 0u);
     be_.for_each(chunks, [&](std::uint32_t c) {
       std::uint32_t n = 0;
@@ -108,9 +113,10 @@ class TopTreeBuilder {
       core::SideBounds<Sweep> side;
       for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) {
         const std::uint32_t cl = v_.perm[p];
-        const bool left = goes_left(p);
+        const core::Vec3 centroid = v_.cluster_centroid[cl];
+        const bool left = choice.left(p, centroid);
         tmp_[left ? l++ : r++] = cl;
-        side.add(left, v_.cluster_centroid[cl]);
+        side.add(left, centroid);
       }
       sides[c] = side;
     }, 1);
@@ -122,13 +128,12 @@ class TopTreeBuilder {
       side.left = Sweep::merge(side.left, sides[c].left);
       side.right = Sweep::merge(side.right, sides[c].right);
     }
-    return {begin + nleft, choice.box, {side.aabb(0), side.aabb(1)}};
+    return {begin + nleft, {side.aabb(0), side.aabb(1)}};
   }
 
   B& be_;
   const TopView& v_;
   std::uint32_t* tmp_;
-  std::uint32_t* bin_codes_;
   std::uint8_t* parallel_;
   std::uint32_t serial_max_;
   std::uint32_t wide_min_;

@@ -80,7 +80,7 @@ __attribute__((target("avx"))) void find_nearest_wide(const WideItems& it, std::
 
 __attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const core::Aabb* cluster_box,
                                                const std::uint32_t* cluster_prims, std::uint32_t begin,
-                                               std::uint32_t end, const core::BinFrame& frame, std::uint32_t* bin_codes,
+                                               std::uint32_t end, std::uint32_t stride, const core::BinFrame& frame,
                                                core::Bin* bins) {
   // A bin is (-lo, hi) in one register: max(-a, -b) is -min(a, b) exactly, so one max does
   // the SSE form's min and max. The operands keep the SSE form's order (the bin second), and
@@ -96,9 +96,8 @@ __attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const co
     count[i] = 0;
   }
   // Each axis's bins and counts follow the previous axis's: a cell plus (0, nb, 2 nb) is its
-  // slot. The code takes the cells' low bytes (core::pack_bins: cells are below 64).
+  // slot.
   const __m128i axis_base = _mm_setr_epi32(0, nb, 2 * nb, 0);
-  const __m128i low_bytes = _mm_setr_epi8(0, 4, 8, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
   auto bin_one = [&](__m256* set, std::uint32_t p) __attribute__((target("avx"))) {
     const std::uint32_t c = perm[p];
     const core::SimdSweep::Box box = core::SimdSweep::load(cluster_box[c]);
@@ -113,12 +112,11 @@ __attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const co
     count[s0] += w;
     count[s1] += w;
     count[s2] += w;
-    bin_codes[p] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi8(cell, low_bytes)));
   };
   std::uint32_t p = begin;
-  for (; p + 1 < end; p += 2) {
+  for (; p + stride < end; p += 2 * stride) {
     bin_one(even, p);
-    bin_one(odd, p + 1);
+    bin_one(odd, p + stride);
   }
   if (p < end) bin_one(even, p);
   for (int i = 0; i < 3 * nb; ++i) {
