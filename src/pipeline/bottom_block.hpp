@@ -286,6 +286,23 @@ template <bool kMerge, class Key, class Arena>
   }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
+  if (split == 0 && root != core::kInvalid) {
+    // A cluster that is one leaf: a block of that one node, with the cluster's own id, so that
+    // finalize copies it with the other blocks, in cluster order (its box and primitives read
+    // in sequence), instead of the top walk gathering them from the sorted arrays one leaf at a
+    // time (on meshes of tiny clusters most of the walk's misses).
+    const std::uint32_t count = end - begin;
+    const std::size_t top = arena->reserve(1);
+    const Sweep::Box box = tv.leaf_box<Sweep>(begin, count);
+    Sweep::store_node(blocks + top - 1, box, 0u, kLeafFlag | count);  // its first slot: the block's
+    core::store_ref(slot, root, tv.children, external);
+    tv.node_box[root] = Sweep::aabb(box);
+    tv.node_sub[root] = core::leaf_subtree(count, Sweep::area(box, tv.scale), tv.cost, begin);
+    parallel[root] = kBlockRoot;
+    place(top, root, 1);
+    if (records) records->set<Sweep>(cluster, box, count);
+    return;
+  }
   if (split == 0) {  // one leaf
     make_bottom_node(tv, external, slot, begin, end, split);
     if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
