@@ -232,7 +232,7 @@ TEST(TopSmall, WideBinningEqualsTheSseBinsBitForBit) {
   using Sweep = core::SimdSweep;
   std::mt19937 rng(43);
   for (int trial = 0; trial < 200; ++trial) {
-    const std::uint32_t k = 2 + static_cast<std::uint32_t>(rng() % (trial % 4 == 0 ? 9000 : 3000));
+    const std::uint32_t k = 2 + static_cast<std::uint32_t>(rng() % (trial % 4 == 0 ? 30000 : 3000));
     ClusterSet s = random_clusters(k, rng);
     if (trial % 5 == 0)  // every centroid on one plane: a flat axis, every cluster in bin 0 there
       for (std::uint32_t c = 0; c < k; ++c) s.box[c].lo.y = s.box[c].hi.y = 2.5f;
@@ -357,7 +357,7 @@ TEST(TopBlock, LoopOverTheLargerChildBuildsTheRecursiveTree) {
   std::mt19937 rng(41);
   for (int trial = 0; trial < 16; ++trial) {
     // Some tasks large enough to bin a sample (top_bin_stride) at their first nodes.
-    const std::uint32_t k = 65u + static_cast<std::uint32_t>(rng() % (trial % 4 == 1 ? 8000 : 1000));
+    const std::uint32_t k = 65u + static_cast<std::uint32_t>(rng() % (trial % 4 == 1 ? 30000 : 1000));
     const ClusterSet s = random_clusters(k, rng);
     const int chain = trial % 4 == 0 ? pipeline::TopBlockBuilder::kChain : 1 + trial % 3;
     auto build = [&](bool loop) {

@@ -14,16 +14,19 @@
 
 namespace hlbvh::pipeline {
 
-/// Tasks of at least twice this many clusters bin a sample of about this many: every
+/// Tasks of at least kTopBinSampleFrom clusters bin a sample of about kTopBinSample: every
 /// stride-th position from the task's first. Binning all of them made the binned levels
-/// O(C log C); the sample's boundary costs about what the full bins' does (SAH / sweep within
-/// half a percent either way on the meshes measured, docs/PERFORMANCE.md change 89), and the
-/// partition still places every cluster by its own centroid.
+/// O(C log C); on the largest tasks the sample's boundary costs about what the full bins' does.
+/// Below that size a sample can miss the few large clusters that decide the split (from 2048
+/// clusters up, cocoa's SAH / sweep read 1.039 instead of 1.004); from 8192 up it measured
+/// within 0.2% on every mesh (docs/PERFORMANCE.md, change 89). The partition still places
+/// every cluster by its own centroid.
 inline constexpr std::uint32_t kTopBinSample = 1024;
+inline constexpr std::uint32_t kTopBinSampleFrom = 8 * kTopBinSample;
 
 /// The binning stride of a task of k clusters (1: every position).
 HLBVH_HD inline std::uint32_t top_bin_stride(std::uint32_t k) {
-  return k >= 2 * kTopBinSample ? k / kTopBinSample : 1u;
+  return k >= kTopBinSampleFrom ? k / kTopBinSample : 1u;
 }
 
 /// The first position at or after p that a task starting at `begin` bins with `stride`.
