@@ -19,7 +19,7 @@ namespace hlbvh::pipeline {
 /// O(C log C); on the largest tasks the sample's boundary costs about what the full bins' does.
 /// Below that size a sample can miss the few large clusters that decide the split (from 2048
 /// clusters up, cocoa's SAH / sweep read 1.039 instead of 1.004); from 8192 up it measured
-/// within 0.2% on every mesh (docs/PERFORMANCE.md, change 89). The partition still places
+/// within 0.2% on every mesh (docs/PERFORMANCE.md, change 90). The partition still places
 /// every cluster by its own centroid.
 inline constexpr std::uint32_t kTopBinSample = 1024;
 inline constexpr std::uint32_t kTopBinSampleFrom = 8 * kTopBinSample;
