@@ -299,7 +299,8 @@ template <bool kMerge, class Key, class Arena>
     tv.node_box[root] = Sweep::aabb(box);
     tv.node_sub[root] = core::leaf_subtree(count, Sweep::area(box, tv.scale), tv.cost, begin);
     parallel[root] = kBlockRoot;
-    place(top, root, 1);
+    block_at[root] = static_cast<std::uint32_t>(top - 1);
+    arena->commit(top, 1, 1);  // reserved as a block of at most one node
     if (records) records->set<Sweep>(cluster, box, count);
     return;
   }
