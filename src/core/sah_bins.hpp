@@ -106,8 +106,10 @@ struct BinCut {
   int axis;
   float half_lo, inv_half, bins, limit;
 
-  HLBVH_HD bool left(const Vec3& c) const {
-    const float t = (get(c, axis) * 0.5f - half_lo) * inv_half;  // bin_index's operations
+  HLBVH_HD bool left(const Vec3& c) const { return left_on(get(c, axis)); }
+  /// left() given the centroid's coordinate on `axis`.
+  HLBVH_HD bool left_on(float coordinate) const {
+    const float t = (coordinate * 0.5f - half_lo) * inv_half;  // bin_index's operations
     return !(t * bins >= limit);
   }
 };

@@ -54,6 +54,23 @@ struct TopChoice {
   [[nodiscard]] bool left(std::uint32_t q, const core::Vec3& c) const {
     return valid ? cut.left(c) : q - begin < k / 2;
   }
+
+  /// Calls f with left()'s test as a function of (q, centroid) specialised to this choice: the
+  /// coordinate the cut reads is then a fixed load (core::get by a variable axis cost the
+  /// partitions a copy of the centroid and two tests per cluster).
+  template <class F>
+  void with_side(F&& f) const {
+    const core::BinCut c = cut;
+    const std::uint32_t b = begin, half = k / 2;
+    if (!valid)
+      f([b, half](std::uint32_t q, const core::Vec3&) { return q - b < half; });
+    else if (c.axis == 0)
+      f([c](std::uint32_t, const core::Vec3& p) { return c.left_on(p.x); });
+    else if (c.axis == 1)
+      f([c](std::uint32_t, const core::Vec3& p) { return c.left_on(p.y); });
+    else
+      f([c](std::uint32_t, const core::Vec3& p) { return c.left_on(p.z); });
+  }
 };
 
 /// The choice from a task's 3 * nb merged bins.
@@ -153,18 +170,21 @@ class TopBlockBuilder {
     // Step: stable partition in one pass: lefts move down in place (never past their reader),
     // rights wait in tmp; each side's centroid bounds on the way.
     core::SideBounds<Sweep> side_cb;
-    std::uint32_t l = 0, r = 0;
-    for (std::uint32_t q = begin; q < end; ++q) {
-      const std::uint32_t c = v_.perm[q];
-      const core::Vec3 centroid = v_.cluster_centroid[c];
-      const bool left = choice.left(q, centroid);
-      if (left)
-        v_.perm[begin + l++] = c;
-      else
-        tmp_[begin + r++] = c;
-      side_cb.add(left, centroid);
-    }
-    for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + l + j] = tmp_[begin + j];
+    std::uint32_t l = 0;
+    choice.with_side([&](auto side_of) {
+      std::uint32_t r = 0;
+      for (std::uint32_t q = begin; q < end; ++q) {
+        const std::uint32_t c = v_.perm[q];
+        const core::Vec3& centroid = v_.cluster_centroid[c];
+        const bool left = side_of(q, centroid);
+        if (left)
+          v_.perm[begin + l++] = c;
+        else
+          tmp_[begin + r++] = c;
+        side_cb.add(left, centroid);
+      }
+      for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + l + j] = tmp_[begin + j];
+    });
     return {begin + l, {side_cb.aabb(0), side_cb.aabb(1)}};
   }
 

@@ -96,30 +96,32 @@ class TopTreeBuilder {
 
     // Step: stable partition: each chunk's lefts counted, scanned, then every cluster written
     // to its place in tmp, each side's centroid bounds on the way; then back into perm.
-    const TopView& v = v_;
-    auto goes_left = [&choice, &v](std::uint32_t p) { return choice.left(p, v.cluster_centroid[v.perm[p]]); };
     std::vector<std::uint32_t> lefts(chunks + 1, 0u);
-    be_.for_each(chunks, [&](std::uint32_t c) {
-      std::uint32_t n = 0;
-      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) n += goes_left(p) ? 1u : 0u;
-      lefts[c + 1] = n;
-    }, 1);
-    for (std::uint32_t c = 0; c < chunks; ++c) lefts[c + 1] += lefts[c];
-    const std::uint32_t nleft = lefts[chunks];
     std::vector<core::SideBounds<Sweep>> sides(chunks);
-    be_.for_each(chunks, [&](std::uint32_t c) {
-      std::uint32_t l = begin + lefts[c];
-      std::uint32_t r = begin + nleft + (c * kChunk - lefts[c]);
-      core::SideBounds<Sweep> side;
-      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) {
-        const std::uint32_t cl = v_.perm[p];
-        const core::Vec3 centroid = v_.cluster_centroid[cl];
-        const bool left = choice.left(p, centroid);
-        tmp_[left ? l++ : r++] = cl;
-        side.add(left, centroid);
-      }
-      sides[c] = side;
-    }, 1);
+    std::uint32_t nleft = 0;
+    choice.with_side([&](auto side_of) {
+      be_.for_each(chunks, [&](std::uint32_t c) {
+        std::uint32_t n = 0;
+        for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p)
+          n += side_of(p, v_.cluster_centroid[v_.perm[p]]) ? 1u : 0u;
+        lefts[c + 1] = n;
+      }, 1);
+      for (std::uint32_t c = 0; c < chunks; ++c) lefts[c + 1] += lefts[c];
+      nleft = lefts[chunks];
+      be_.for_each(chunks, [&](std::uint32_t c) {
+        std::uint32_t l = begin + lefts[c];
+        std::uint32_t r = begin + nleft + (c * kChunk - lefts[c]);
+        core::SideBounds<Sweep> side;
+        for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) {
+          const std::uint32_t cl = v_.perm[p];
+          const core::Vec3& centroid = v_.cluster_centroid[cl];
+          const bool left = side_of(p, centroid);
+          tmp_[left ? l++ : r++] = cl;
+          side.add(left, centroid);
+        }
+        sides[c] = side;
+      }, 1);
+    });
     be_.for_each(chunks, [&](std::uint32_t c) {
       for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) v_.perm[p] = tmp_[p];
     }, 1);
