@@ -12,6 +12,10 @@
 #include <cstdint>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -171,6 +175,17 @@ std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit
   return start;
 }
 
+/// Zeroes the counters c[0, n), n a multiple of 4, in place: std::fill became a call to memset
+/// for every pass of every bucket below, a few hundred bytes each (1.6% of the robot's
+/// instructions in memset, 0.4% after).
+inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
+#if defined(__SSE2__)
+  for (std::uint32_t d = 0; d < n; d += 4) _mm_storeu_si128(reinterpret_cast<__m128i*>(c + d), _mm_setzero_si128());
+#else
+  std::fill(c, c + n, 0u);
+#endif
+}
+
 /// Sorts a[0, m) ascending in cache, with spare[0, m) as the other buffer: insertion for a few
 /// items, else LSD passes over the bits that vary among them, digits sized to m. Items are
 /// unique when an index rides in the low word, so ascending order is the stable order by key.
@@ -209,8 +224,8 @@ inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uin
     const int shift = 32 + lo + p * digit;
     const std::uint64_t* s = src;  // locals: the counter stores could alias captured pointers
     std::uint64_t* t = dst;
-    std::fill(first, first + buckets, 0u);
-    std::fill(second, second + buckets, 0u);
+    zero_counters(first, buckets);  // digit >= 4: a multiple of 4
+    zero_counters(second, buckets);
     for (std::uint32_t j = 0; j < half; ++j) {
       ++first[(s[j] >> shift) & mask];
       ++second[(s[half + j] >> shift) & mask];
