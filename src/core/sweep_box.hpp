@@ -14,7 +14,7 @@
 #include "hlbvh/node.hpp"
 
 #if defined(__SSE__) && !defined(__CUDA_ARCH__)
-#include <emmintrin.h>  // _mm_load_sd, _mm_castpd_ps
+#include <emmintrin.h>  // _mm_loadl_epi64, _mm_castsi128_ps
 #include <xmmintrin.h>
 #define HLBVH_SIMD_SWEEP 1
 #endif
@@ -85,7 +85,9 @@ struct SimdSweep {
   /// its array).
   static Box point(const Vec3& p) {
     static_assert(sizeof(Vec3) == 12, "x, y, z are three consecutive floats");
-    const __m128 xy = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(&p.x)));
+    // x and y by one 8-byte load that needs no alignment (_mm_load_sd reads through a double*,
+    // which a float's address need not align).
+    const __m128 xy = _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&p.x)));
     const __m128 v = _mm_movelh_ps(xy, _mm_load_ss(&p.z));
     return {v, v};
   }
