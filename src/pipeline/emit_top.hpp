@@ -1,9 +1,11 @@
 // Stage 6, emit top: binned SAH (Wald 2007) over the cluster boxes, breadth-first through work
 // queues. Per level: small tasks finish in one thread; large tasks are cut into chunks of
 // clusters that bin with integer atomics into per-task bins (min/max of order-preserving float
-// keys and integer counts, so the bins are the same whatever the timing), the best boundary is
-// chosen, the clusters are partitioned stably, and the children are pushed to the next queue.
-// A node is numbered by its split position among the clusters, so numbering needs no atomics.
+// keys and integer counts, so the bins are the same whatever the timing; the largest tasks bin
+// a sample, top_bin_stride), the best boundary is chosen, the clusters are partitioned stably by
+// their centroids' side of it, and the children are pushed to the next queue. A node is
+// numbered by its split position among the clusters, so numbering needs no atomics; its box
+// comes from its children in the bounds stage.
 // Backends whose threads build top tasks depth-first (the CPU) make the same tree by recursion
 // instead (top_tree.hpp).
 #pragma once
