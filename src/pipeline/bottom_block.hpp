@@ -63,6 +63,13 @@ inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 ///   task's root most often lies; a line holds 2-3 boxes, 4 subtrees, 64 flags): robot 3.56 ->
 ///   3.33 ms and 3.73 -> 3.57, samurai 2.63 -> 2.52 and 2.82 -> 2.69 (p10 of 41-51 rounds,
 ///   before the clusters had ids of their own).
+/// Tasks of at most this many primitives are not fetched ahead: a run of them lies in
+/// consecutive lines of the sorted arrays and of the dense root records, which the hardware
+/// fetches in sequence, and their dozen prefetches cost about what building them does
+/// (emit_bottom on the sphere's 57.7K clusters of 2.8 triangles 2.35 -> 2.19 ms at 2 threads,
+/// the robot and samurai even; docs/PERFORMANCE.md, change 94).
+inline constexpr std::uint32_t kPrefetchTaskMin = 8;
+
 template <class Key>
 HLBVH_HD inline void prefetch_bottom_task(const TreeView& tv, const Key* codes, const std::uint8_t* parallel,
                                           std::uint32_t begin, std::uint32_t end, std::uint32_t root) {

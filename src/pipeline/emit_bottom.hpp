@@ -113,7 +113,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
           core::Emit<BottomTask, 2> out;
           const BottomTask t = in[i];
           level[i] = core::kInvalid;
-          if (kBlock > 0 && i + 1 < tasks)
+          if (kBlock > 0 && i + 1 < tasks && in[i + 1].end - in[i + 1].begin > kPrefetchTaskMin)
             prefetch_bottom_task(tv, codes, parallel, in[i + 1].begin, in[i + 1].end,
                                  first ? root_base + i + 1 : core::kInvalid);
           if (try_bottom_block<kBlock>(tv, codes, ids, boxes, blocks, arena, block_at, parallel, external, t.slot,
