@@ -182,7 +182,7 @@ class Backend {
         const core::Emit<Task, K> em = emit(i);
         for (std::uint32_t j = 0; j < em.count; ++j) local[c++] = em.items[j];
       }
-      if (c == 0) return;  // `out` may be an empty (null) buffer, and memcpy's pointers must not be
+      if (c == 0) return;  // nothing to copy: `out` may be an empty queue's null, which memcpy must not get
       const std::uint32_t base = tail.fetch_add(c, std::memory_order_relaxed);
       std::memcpy(static_cast<void*>(out + base), local, c * sizeof(Task));
     };
