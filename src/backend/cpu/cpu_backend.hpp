@@ -154,7 +154,18 @@ class Backend {
     });
     for (std::uint32_t blk = 0; blk < blocks; ++blk) offset[blk + 1] += offset[blk];
     tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-      write(blk * kBlock, std::min(n, (blk + 1) * kBlock), offset[blk]);
+      // Without a branch on pred, which mispredicts where it holds every few items (cluster
+      // heads of small clusters): every index is written at the block's next place, and kept
+      // there only when selected (the next selected one overwrites it otherwise). Once the
+      // block's places are full the writes go to a scratch word, not to the next block's.
+      Pred local = pred;
+      std::uint32_t at = offset[blk], sink = 0;
+      const std::uint32_t limit = offset[blk + 1], e = std::min(n, (blk + 1) * kBlock);
+      for (std::uint32_t i = blk * kBlock; i < e; ++i) {
+        std::uint32_t* dst = at < limit ? out + at : &sink;
+        *dst = i;
+        at += local(i) ? 1u : 0u;
+      }
     });
     return offset[blocks];
   }
