@@ -49,6 +49,13 @@ struct BlockArenaOf<B, std::void_t<typename B::BlockArena>> {
 inline constexpr int kCodeLinesAhead = 4;  // 32 codes
 inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 
+/// Tasks of at most this many primitives are not fetched ahead: a run of them lies in
+/// consecutive lines of the sorted arrays and of the dense root records, which the hardware
+/// fetches in sequence, and their dozen prefetches cost about what building them does
+/// (emit_bottom on the sphere's 57.7K clusters of 2.8 triangles 2.35 -> 2.19 ms at 2 threads,
+/// the robot and samurai even; docs/PERFORMANCE.md, change 94).
+inline constexpr std::uint32_t kPrefetchTaskMin = 8;
+
 /// Fetches what bottom task [begin, end) touches first, while the task before it is built (on
 /// the host; core::prefetch does nothing on a device). Each small task otherwise starts with a
 /// few misses that no instruction count shows (docs/PERFORMANCE.md, changes 76-78; since
@@ -63,13 +70,6 @@ inline constexpr int kBoxLinesAhead = 8;   // 21 boxes: the typical cluster
 ///   task's root most often lies; a line holds 2-3 boxes, 4 subtrees, 64 flags): robot 3.56 ->
 ///   3.33 ms and 3.73 -> 3.57, samurai 2.63 -> 2.52 and 2.82 -> 2.69 (p10 of 41-51 rounds,
 ///   before the clusters had ids of their own).
-/// Tasks of at most this many primitives are not fetched ahead: a run of them lies in
-/// consecutive lines of the sorted arrays and of the dense root records, which the hardware
-/// fetches in sequence, and their dozen prefetches cost about what building them does
-/// (emit_bottom on the sphere's 57.7K clusters of 2.8 triangles 2.35 -> 2.19 ms at 2 threads,
-/// the robot and samurai even; docs/PERFORMANCE.md, change 94).
-inline constexpr std::uint32_t kPrefetchTaskMin = 8;
-
 template <class Key>
 HLBVH_HD inline void prefetch_bottom_task(const TreeView& tv, const Key* codes, const std::uint8_t* parallel,
                                           std::uint32_t begin, std::uint32_t end, std::uint32_t root) {
@@ -293,29 +293,16 @@ template <bool kMerge, class Key, class Arena>
   }
   bool sp = same_point;
   const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
-  if (split == 0 && root != core::kInvalid) {
-    // A cluster that is one leaf: a block of that one node, with the cluster's own id, so that
-    // finalize copies it with the other blocks, in cluster order (its box and primitives read
-    // in sequence), instead of the top walk gathering them from the sorted arrays one leaf at a
-    // time (on meshes of tiny clusters most of the walk's misses).
-    const std::uint32_t count = end - begin;
-    const std::size_t top = arena->reserve(1);
-    const Sweep::Box box = tv.leaf_box<Sweep>(begin, count);
-    Sweep::store_node(blocks + top - 1, box, 0u, kLeafFlag | count);  // its first slot: the block's
-    core::store_ref(slot, root, tv.children, external);
-    tv.node_box[root] = Sweep::aabb(box);
-    tv.node_sub[root] = core::leaf_subtree(count, Sweep::area(box, tv.scale), tv.cost, begin);
-    parallel[root] = kBlockRoot;
-    block_at[root] = static_cast<std::uint32_t>(top - 1);
-    arena->commit(top, 1, 1);  // reserved as a block of at most one node
-    if (records) records->set<Sweep>(cluster, box, count);
-    return;
-  }
-  if (split == 0) {  // one leaf
+  if (split == 0 && root == core::kInvalid) {  // one leaf, linked as a leaf
     make_bottom_node(tv, external, slot, begin, end, split);
     if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
     return;
   }
+  // A cluster that is one leaf (split 0) is a block too, of that one node under its own id, so
+  // that finalize copies it with the other blocks, in cluster order (its box and primitives
+  // read in sequence), instead of the top walk gathering them from the sorted arrays one leaf
+  // at a time (on meshes of tiny clusters most of the walk's misses); the builder makes the
+  // leaf (build_task with split 0).
   const std::uint32_t id = root != core::kInvalid ? root : split - 1;
   core::store_ref(slot, id, tv.children, external);
   const std::size_t top = arena->reserve(worst);

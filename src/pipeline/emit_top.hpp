@@ -77,7 +77,7 @@ struct TopDecision {
 };
 
 /// Whether the cluster at position p of task t, whose centroid is `c`, goes to the left child:
-/// by the bin of its centroid on the chosen axis (TopChoice::left's rule; `cut` is the task's
+/// by the bin of its centroid on the chosen axis (TopChoice::with_side's rule; `cut` is the task's
 /// core::make_bin_cut of the decision).
 HLBVH_HD inline bool goes_left(const TopTask& t, const TopDecision& d, const core::BinCut& cut, std::uint32_t p,
                                const core::Vec3& c) {

@@ -48,15 +48,10 @@ struct TopChoice {
   core::BinCut cut;
   std::uint32_t begin, k;  // the task's first position and size
 
-  /// Whether position q, whose cluster's centroid is `c`, goes left: by the centroid's bin on
-  /// the chosen axis (the bin it was, or would have been, binned into), or by count where no
-  /// boundary separates anything (as the level pass).
-  [[nodiscard]] bool left(std::uint32_t q, const core::Vec3& c) const {
-    return valid ? cut.left(c) : q - begin < k / 2;
-  }
-
-  /// Calls f with left()'s test as a function of (q, centroid) specialised to this choice: the
-  /// coordinate the cut reads is then a fixed load (core::get by a variable axis cost the
+  /// Calls f with the test of which positions go left, as a function of (q, centroid): by the
+  /// centroid's bin on the chosen axis (the bin it was, or would have been, binned into), or by
+  /// count where no boundary separates anything (as the level pass). One form per axis, so that
+  /// the coordinate the cut reads is a fixed load (core::get by a variable axis cost the
   /// partitions a copy of the centroid and two tests per cluster).
   template <class F>
   void with_side(F&& f) const {
