@@ -54,19 +54,33 @@ struct RadixBlocks {
     });
   }
   /// The counts become offsets: digit-major, then block, so that the pass is stable. `start`,
-  /// when given, receives where each digit begins (buckets + 1 entries).
+  /// when given, receives where each digit begins (buckets + 1 entries). Three sweeps along
+  /// the blocks' rows (each digit's total, the totals' prefix, each block's offsets from it)
+  /// rather than one walk down the columns, whose counts lie a row apart (8 KB for 11-bit
+  /// digits: a cache line each, all in one cache set); that walk, which one thread runs, was an
+  /// eighth of a partition pass (docs/PERFORMANCE.md, change 96).
   void offsets(std::uint32_t* start = nullptr) {
+    std::vector<std::uint32_t> base(buckets, 0u);
+    for (std::uint32_t blk = 0; blk < count; ++blk) {
+      const std::uint32_t* h = counts(blk);
+      for (std::uint32_t d = 0; d < buckets; ++d) base[d] += h[d];
+    }
     std::uint32_t sum = 0;
     for (std::uint32_t d = 0; d < buckets; ++d) {
       if (start) start[d] = sum;
-      for (std::uint32_t blk = 0; blk < count; ++blk) {
-        std::uint32_t& h = hist[static_cast<std::size_t>(blk) * buckets + d];
-        const std::uint32_t c = h;
-        h = sum;
-        sum += c;
-      }
+      const std::uint32_t c = base[d];
+      base[d] = sum;
+      sum += c;
     }
     if (start) start[buckets] = sum;
+    for (std::uint32_t blk = 0; blk < count; ++blk) {
+      std::uint32_t* h = counts(blk);
+      for (std::uint32_t d = 0; d < buckets; ++d) {
+        const std::uint32_t c = h[d];
+        h[d] = base[d];
+        base[d] += c;
+      }
+    }
   }
   /// Hands every item to store(position, item) at its digit's next offset in its block.
   template <class ItemAt, class Store>
