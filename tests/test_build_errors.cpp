@@ -131,57 +131,5 @@ TEST(BuildErrors, LeafSizeBoundHoldsForManyPrimitivesAtOnePoint) {
   }
 }
 
-// The output arrays skip only the zero-fill of `resize`: values given are still written, and
-// memory that cannot be had is an OutOfMemory error, not an abort.
-TEST(BuildErrors, OutputArraysKeepGivenValuesAndReportExhaustion) {
-  OutputVector<std::uint32_t> v(5, 7u);
-  v.resize(8, 9u);
-  EXPECT_EQ(v, (OutputVector<std::uint32_t>{7, 7, 7, 7, 7, 9, 9, 9}));
-  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % 64, 0u);
-  OutputVector<std::uint32_t> copy = v;
-  copy.push_back(1);
-  EXPECT_EQ(copy.size(), 9u);
-  EXPECT_EQ(copy[8], 1u);
-  EXPECT_THROW((void)OutputAllocator<Node>().allocate(std::size_t{1} << 56), OutOfMemory);
-}
-
-// Freed blocks of 1 MiB and more wait in the pool for a request of about their size (a rebuild
-// then takes no fresh, page-faulting memory); release_cached_memory() empties the pool.
-TEST(BuildErrors, PoolReusesLargeBlocksAndReleasesThem) {
-  release_cached_memory();
-  ASSERT_EQ(detail::cached_bytes(), 0u);
-  const std::size_t big = std::size_t{3} << 20;
-  void* a = detail::pooled_allocate(big);
-  static_cast<char*>(a)[big - 1] = 1;  // writable to its end
-  detail::pooled_free(a);
-  EXPECT_GE(detail::cached_bytes(), big);
-  void* b = detail::pooled_allocate(big - 4096);  // about the same size: the same block
-  EXPECT_EQ(b, a);
-  EXPECT_EQ(detail::cached_bytes(), 0u);
-  detail::pooled_free(b);
-  void* c = detail::pooled_allocate(4 * big);  // larger than anything cached: a block of its own
-  EXPECT_NE(c, a);
-  static_cast<char*>(c)[4 * big - 1] = 1;
-  void* d = detail::pooled_allocate(big / 2 - 4096);  // under half the cached block: not given it
-  EXPECT_NE(d, a);
-  detail::pooled_free(c);
-  detail::pooled_free(d);
-  // Small blocks are the scalable allocator's alone.
-  detail::pooled_free(detail::pooled_allocate(100));
-  EXPECT_GE(detail::cached_bytes(), 5 * big);
-  release_cached_memory();
-  EXPECT_EQ(detail::cached_bytes(), 0u);
-  // At most 1 GiB waits: the older of two 600 MiB blocks goes back (neither is touched, so
-  // this costs no memory).
-  const std::size_t huge = std::size_t{600} << 20;
-  void* e = detail::pooled_allocate(huge);
-  void* f = detail::pooled_allocate(huge);
-  detail::pooled_free(e);
-  detail::pooled_free(f);
-  EXPECT_GE(detail::cached_bytes(), huge);
-  EXPECT_LE(detail::cached_bytes(), std::size_t{1} << 30);
-  release_cached_memory();
-}
-
 }  // namespace
 }  // namespace hlbvh

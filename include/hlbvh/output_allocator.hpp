@@ -9,8 +9,9 @@
 namespace hlbvh {
 
 namespace detail {
-/// `bytes` from the library's pool (oneTBB's scalable allocator), 64-byte aligned; throws
-/// hlbvh::OutOfMemory. The build's scratch buffers come from here too.
+/// `bytes` from the library's pool (oneTBB's scalable allocator), 64-byte aligned (2 MiB
+/// aligned from 2 MiB on while huge pages are enabled); throws hlbvh::OutOfMemory. The build's
+/// scratch buffers come from here too.
 void* pooled_allocate(std::size_t bytes);
 void pooled_free(void* p) noexcept;
 /// Bytes of freed blocks the pool keeps for reuse (its cache of blocks of 1 MiB and more, at
@@ -23,6 +24,15 @@ std::size_t cached_bytes();
 /// what oneTBB's scalable allocator keeps below that) to the system. Memory of live trees is not affected;
 /// the next build maps what it needs afresh.
 void release_cached_memory();
+
+/// Whether the pool's new blocks of 2 MiB or more are advised to the kernel for transparent
+/// huge pages (Linux `madvise(MADV_HUGEPAGE)`; elsewhere a no-op): on by default. Fewer TLB
+/// misses in the build's random reads of its big arrays, and in traversals of a big tree; where
+/// the system's THP setting is `never` nothing changes. With the kernel's `defrag` setting at
+/// `madvise` (a common default) a page fault in such a block may wait for the kernel to compact
+/// memory, which is what turning this off avoids. Blocks already made keep their advice.
+void set_huge_pages(bool enabled);
+[[nodiscard]] bool huge_pages_enabled();
 
 /// A standard allocator with two differences from std::allocator, both for the build's sake:
 /// - memory comes from oneTBB's scalable allocator, which keeps freed blocks for reuse, so a

@@ -8,7 +8,8 @@
     bvh.nodes, bvh.prim_order, bvh.stats         # zero-copy views of the tree, build statistics
     bvh.save("mesh.bvh"); hlbvh.load("mesh.bvh", vertices, faces)
 
-Functions: build, build_boxes, load, preset_options, cuda_available, release_cached_memory.
+Functions: build, build_boxes, load, preset_options, cuda_available, release_cached_memory,
+set_huge_pages, huge_pages_enabled.
 Classes: Bvh (host tree with ray_cast, occluded, closest_point, overlaps, refit, validate,
 is_valid, sah_cost, save), DeviceBvh (tree in CUDA memory, from CUDA arrays; download()).
 Exceptions: Error (RuntimeError) and its subclasses InvalidInput and InvalidOption (also
@@ -40,6 +41,8 @@ from ._hlbvh import (
     load,
     preset_options,
     release_cached_memory,
+    set_huge_pages,
+    huge_pages_enabled,
 )
 
 __version__ = "0.1.0"
@@ -56,6 +59,6 @@ __all__ = [
     "Bvh", "DeviceBvh", "RayHits", "ClosestPoints", "Overlaps",
     "Error", "InvalidInput", "InvalidOption", "OutOfMemory", "ValidationError",
     "build", "build_boxes", "load", "preset_options", "cuda_available", "built_with_cuda",
-    "release_cached_memory",
+    "release_cached_memory", "set_huge_pages", "huge_pages_enabled",
     "NODE_DTYPE", "LEAF_FLAG", "__version__",
 ]

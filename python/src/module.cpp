@@ -91,6 +91,11 @@ NB_MODULE(_hlbvh, m) {
       },
       "Returns the memory the library keeps between builds for the next one (host scratch and "
       "output blocks; device memory of the CUDA pool) to the system. Live trees are not affected.");
+  m.def("set_huge_pages", &hlbvh::set_huge_pages, nb::arg("enabled"),
+        "Whether the host pool's new blocks of 2 MiB or more are advised for transparent huge pages "
+        "(Linux; on by default): fewer TLB misses in builds and traversals of large meshes. Off avoids "
+        "the kernel's memory compaction on their first touch where THP defrag is 'madvise'.");
+  m.def("huge_pages_enabled", &hlbvh::huge_pages_enabled, "Whether set_huge_pages is on (the default).");
 #if HLBVH_PY_HAVE_CUDA
   m.attr("built_with_cuda") = true;
 #else

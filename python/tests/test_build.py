@@ -302,6 +302,21 @@ def test_docstrings():
     assert "stats['excluded']" in hlbvh.build.__doc__
 
 
+def test_huge_pages_can_be_turned_off_and_trees_stay_the_same():
+    v, f = random_mesh(np.random.default_rng(11), 60000)
+    assert hlbvh.huge_pages_enabled()  # the default
+    first = hlbvh.build(v, f)
+    hlbvh.set_huge_pages(False)
+    try:
+        assert not hlbvh.huge_pages_enabled()
+        hlbvh.release_cached_memory()  # fresh blocks under the new setting
+        second = hlbvh.build(v, f)
+    finally:
+        hlbvh.set_huge_pages(True)
+    assert np.array_equal(first.nodes, second.nodes)
+    assert np.array_equal(first.prim_order, second.prim_order)
+
+
 def test_release_cached_memory_keeps_live_trees():
     # A mesh large enough for blocks the pool caches (1 MiB and more): built, released, rebuilt.
     v, f = random_mesh(np.random.default_rng(7), 60000)

@@ -3,12 +3,17 @@
 // of it a cache of the library's own for its biggest blocks.
 #include "hlbvh/output_allocator.hpp"
 
+#include <atomic>
 #include <cstdint>
 #include <mutex>
 #include <string>
 #include <vector>
 
 #include <tbb/scalable_allocator.h>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "hlbvh/errors.hpp"
 
@@ -29,6 +34,27 @@ constexpr std::size_t kCachedBlock = std::size_t{1} << 20;
 /// back to the allocator, and a block larger than the byte budget is not kept at all.
 constexpr std::size_t kCachedBlocks = 32;
 constexpr std::size_t kCachedBytes = std::size_t{1} << 30;
+
+/// Blocks from this size on are aligned to it and, where the system has transparent huge
+/// pages, advised to be backed by them (huge_pages_enabled). A build reads its big arrays at
+/// random (the box gather of the sort, the block copies of finalize) and its working set is
+/// several times what the TLB of 4 KiB pages covers: with 2 MiB pages the robot build (188K
+/// triangles, 2 threads) measured 3% faster, finalize 10% (docs/PERFORMANCE.md, change 97).
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+std::atomic<bool> huge_pages_on{true};
+
+void* allocate_block(std::size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  if (bytes >= kHugePage && huge_pages_on.load(std::memory_order_relaxed)) {
+    void* p = scalable_aligned_malloc(bytes, kHugePage);
+    // Advice only: where the kernel has no huge pages (or none to spare) the block keeps small
+    // ones. The tail past the last whole huge page stays as it is.
+    if (p) madvise(p, bytes & ~(kHugePage - 1), MADV_HUGEPAGE);
+    return p;
+  }
+#endif
+  return scalable_aligned_malloc(bytes, kAlignment);
+}
 
 struct BlockCache {
   struct Block {
@@ -89,10 +115,10 @@ void* pooled_allocate(std::size_t bytes) {
   if (bytes == 0) bytes = 1;
   if (bytes >= kCachedBlock)
     if (void* p = block_cache().take(bytes)) return p;
-  void* p = scalable_aligned_malloc(bytes, kAlignment);
+  void* p = allocate_block(bytes);
   if (!p) {  // what the cache holds may be what is missing
     block_cache().clear();
-    p = scalable_aligned_malloc(bytes, kAlignment);
+    p = allocate_block(bytes);
   }
   if (!p) throw OutOfMemory("out of host memory allocating " + std::to_string(bytes) + " bytes");
   return p;
@@ -120,6 +146,10 @@ std::size_t cached_bytes() {
 }  // namespace hlbvh::detail
 
 namespace hlbvh {
+
+void set_huge_pages(bool enabled) { detail::huge_pages_on.store(enabled, std::memory_order_relaxed); }
+
+bool huge_pages_enabled() { return detail::huge_pages_on.load(std::memory_order_relaxed); }
 
 void release_cached_memory() {
   detail::block_cache().clear();
