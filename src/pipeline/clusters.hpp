@@ -37,16 +37,27 @@ void find_clusters(B& be, BuildState<B, Key>& s) {
   };
 
   // Step: count the run heads of the base key and how often 30 (or 63) bits fail to tell
-  // neighbours apart (a statistic of the build), each in one half of a 64-bit sum (n < 2^32).
-  const std::uint64_t counts = be.reduce(
-      n - 1, std::uint64_t{0},
-      [=] HLBVH_LAMBDA(std::uint32_t i) {
-        const Key x = codes[i + 1] ^ codes[i];
-        return ((x & base_mask) != 0 ? 1ull : 0ull) | (x == 0 ? 1ull << 32 : 0ull);
-      },
-      [] HLBVH_LAMBDA(std::uint64_t a, std::uint64_t b) { return a + b; });
-  s.num_clusters = 1u + static_cast<std::uint32_t>(counts);
-  s.equal_neighbours = static_cast<std::uint32_t>(counts >> 32);
+  // neighbours apart (a statistic of the build). Backends with a fused pass (the CPU's
+  // select_and_count) also gather the heads in it, which serve unless extra bits are taken.
+  auto head = [=] HLBVH_LAMBDA(std::uint32_t i) { return i == 0 || ((codes[i] ^ codes[i - 1]) & base_mask) != 0; };
+  bool heads_gathered = false;
+  if constexpr (requires { be.select_and_count(n, head, head, s.cluster_begin, 1u); }) {
+    const auto r = be.select_and_count(
+        n, head, [=](std::uint32_t i) { return i > 0 && codes[i] == codes[i - 1]; }, s.cluster_begin, 1u);
+    s.num_clusters = r.selected;
+    s.equal_neighbours = r.counted;
+    heads_gathered = true;
+  } else {
+    const std::uint64_t counts = be.reduce(
+        n - 1, std::uint64_t{0},
+        [=] HLBVH_LAMBDA(std::uint32_t i) {
+          const Key x = codes[i + 1] ^ codes[i];
+          return ((x & base_mask) != 0 ? 1ull : 0ull) | (x == 0 ? 1ull << 32 : 0ull);
+        },
+        [] HLBVH_LAMBDA(std::uint64_t a, std::uint64_t b) { return a + b; });
+    s.num_clusters = 1u + static_cast<std::uint32_t>(counts);
+    s.equal_neighbours = static_cast<std::uint32_t>(counts >> 32);
+  }
   int e = 0;
 
   // Step: where the clusters are too large on average, count the clusters of one bit more at a
@@ -72,13 +83,15 @@ void find_clusters(B& be, BuildState<B, Key>& s) {
   }
   s.cluster_bits = base + e;
 
-  // Step: compact the heads of the key chosen into cluster ranges.
-  const Key mask = top_bits_mask<Key>(base + e, key_bits);
-  s.cluster_begin = be.template alloc<std::uint32_t>(s.num_clusters + 1);
-  std::uint32_t* cb = s.cluster_begin.data();
-  be.select_indices(
-      n, [=] HLBVH_LAMBDA(std::uint32_t i) { return i == 0 || ((codes[i] ^ codes[i - 1]) & mask) != 0; }, cb);
-  be.write(cb + s.num_clusters, n);
+  // Step: compact the heads of the key chosen into cluster ranges (unless gathered already).
+  if (!heads_gathered || e > 0) {
+    const Key mask = top_bits_mask<Key>(base + e, key_bits);
+    s.cluster_begin = be.template alloc<std::uint32_t>(s.num_clusters + 1);
+    be.select_indices(
+        n, [=] HLBVH_LAMBDA(std::uint32_t i) { return i == 0 || ((codes[i] ^ codes[i - 1]) & mask) != 0; },
+        s.cluster_begin.data());
+  }
+  be.write(s.cluster_begin.data() + s.num_clusters, n);
 }
 
 }  // namespace hlbvh::pipeline

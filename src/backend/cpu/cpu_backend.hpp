@@ -170,6 +170,59 @@ class Backend {
     return offset[blocks];
   }
 
+  /// What select_and_count found: how many indices it selected and how many it counted.
+  struct SelectCount {
+    std::uint32_t selected;
+    std::uint32_t counted;
+  };
+  /// select_indices and a count of count_if(i) over [0, n) in one pass over the input: `out`
+  /// becomes a buffer of the selected indices, in increasing order, and `extra` slots more (the
+  /// caller's to write). Each fixed block gathers its selected indices at its own place in a
+  /// scratch array, which is then moved together (the selected few) to their places: one read of
+  /// the input instead of the three of a reduction and select_indices' two passes.
+  template <class Pred, class Count>
+  SelectCount select_and_count(std::uint32_t n, Pred pred, Count count_if, Buffer<std::uint32_t>& out,
+                               std::uint32_t extra) {
+    constexpr std::uint32_t kBlock = 1u << 14;
+    const std::uint32_t blocks = (n + kBlock - 1) / kBlock;
+    Buffer<std::uint32_t> scratch(n, &memory_);
+    std::vector<std::uint32_t> selected(blocks + 1, 0u), counted(blocks, 0u);
+    auto gather = [&](std::uint32_t blk) {
+      // Without a branch on pred (select_indices' write pass says why): every index is written
+      // at the block's next place and kept only when selected. The place never passes the
+      // index's own, so the writes stay in the block's part of the scratch.
+      Pred p = pred;  // local copies: see above
+      Count c = count_if;
+      std::uint32_t* dst = scratch.data() + std::size_t{blk} * kBlock;
+      std::uint32_t at = 0, k = 0;
+      const std::uint32_t b = blk * kBlock, e = std::min(n, b + kBlock);
+      for (std::uint32_t i = b; i < e; ++i) {
+        dst[at] = i;
+        at += p(i) ? 1u : 0u;
+        k += c(i) ? 1u : 0u;
+      }
+      selected[blk + 1] = at;
+      counted[blk] = k;
+    };
+    if (blocks <= 2) {
+      for (std::uint32_t blk = 0; blk < blocks; ++blk) gather(blk);
+    } else {
+      tbb::parallel_for(std::uint32_t{0}, blocks, gather);
+    }
+    std::uint32_t total_counted = 0;
+    for (std::uint32_t blk = 0; blk < blocks; ++blk) {
+      selected[blk + 1] += selected[blk];
+      total_counted += counted[blk];
+    }
+    out = alloc<std::uint32_t>(std::size_t{selected[blocks]} + extra);
+    std::uint32_t* o = out.data();
+    for_each(blocks, [&](std::uint32_t blk) {
+      const std::uint32_t m = selected[blk + 1] - selected[blk];
+      if (m) std::memcpy(o + selected[blk], scratch.data() + std::size_t{blk} * kBlock, m * sizeof(std::uint32_t));
+    }, 1);
+    return {selected[blocks], total_counted};
+  }
+
   /// Sorts `codes` stably by their bits below end_bit: `codes` then holds the sorted codes (it
   /// may have been swapped for another buffer) and order[k] the index the k-th code came from.
   template <class Key>
