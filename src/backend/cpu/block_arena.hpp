@@ -19,7 +19,12 @@
 
 namespace hlbvh::cpu {
 
-class BlockArena {
+/// Cache-line aligned, the fields every reserve reads on a line of their own, and the two
+/// counters the threads write on the next: the arena lives on the stack of the stage, whose
+/// neighbouring words (the parallel loop's task counts) the threads write all the time, and
+/// sharing a line with them cost the robot's 2-thread build ~1% in these reads (perf: a third
+/// of build_bottom_block's samples at 2 threads on two loads of the arena, none at 1 thread).
+class alignas(64) BlockArena {
  public:
   /// For the blocks of n primitives, with `threads` threads building them.
   BlockArena(std::uint32_t n, std::uint32_t threads)
@@ -99,9 +104,9 @@ class BlockArena {
   std::size_t small_;
   std::size_t capacity_;
   std::vector<Cursor> cursors_;
-  std::atomic<std::size_t> next_{0};
-  std::atomic<std::size_t> claimed_{0};  // cursors handed out
   std::uint64_t serial_ = next_serial();
+  alignas(64) std::atomic<std::size_t> next_{0};
+  std::atomic<std::size_t> claimed_{0};  // cursors handed out
 };
 
 }  // namespace hlbvh::cpu
