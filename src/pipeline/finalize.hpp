@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <tuple>
 
 #include "hlbvh/node.hpp"
@@ -72,8 +73,14 @@ struct LayoutView {
 
   /// The primitive order of sorted slots [first, first + count), from output slot `offset`.
   HLBVH_HD void write_prims(std::uint32_t first, std::uint32_t count, std::uint32_t offset) const {
-    if (!orig) {  // nothing excluded: compact and input indices agree (a copy the compiler widens)
+    if (!orig) {  // nothing excluded: compact and input indices agree
+#if !HLBVH_DEVICE_CODE
+      // The host's memcpy: a leaf or a block's few dozen bytes in two or four overlapping
+      // moves, where the loop (not widened for counts this small) took 8 instructions a slot.
+      std::memcpy(prims + offset, sorted + first, count * sizeof(std::uint32_t));
+#else
       for (std::uint32_t k = 0; k < count; ++k) prims[offset + k] = sorted[first + k];
+#endif
       return;
     }
     for (std::uint32_t k = 0; k < count; ++k) prims[offset + k] = orig[sorted[first + k]];
