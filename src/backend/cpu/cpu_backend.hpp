@@ -49,9 +49,12 @@ class Backend {
   }
   /// Top-level tasks of at most top_block_size() clusters are built depth-first by one thread
   /// (pipeline/top_block.hpp); the level passes are only for the widest levels above them.
+  /// About eight such tasks a thread: with four, the thread left alone with the last one had
+  /// idled its partner for half a task (oneTBB's idle loop 4.8% of the robot's samples at 2
+  /// threads, 4.0% with eight; docs/PERFORMANCE.md, change 101). The tree does not depend on it.
   static constexpr std::uint32_t kTopBlockMax = 4096;
   [[nodiscard]] std::uint32_t top_block_size(std::uint32_t clusters) const {
-    return std::clamp<std::uint32_t>(clusters / (4 * threads()), 64, kTopBlockMax);
+    return std::clamp<std::uint32_t>(clusters / (8 * threads()), 64, kTopBlockMax);
   }
   /// Clusters per parallel item where a top task is split by all threads (pipeline/top_tree.hpp).
   static constexpr std::uint32_t kTopWideChunk = 1024;
