@@ -50,6 +50,7 @@ struct RadixBlocks {
       std::fill(h, h + buckets, 0u);
       // A local end: the count stores could alias the members and force a reload per item.
       const std::uint32_t e = end(blk);
+      #pragma GCC unroll 8
       for (std::uint32_t i = begin(blk); i < e; ++i) ++h[(item_at(i) >> shift) & mask];
     });
   }
@@ -88,6 +89,7 @@ struct RadixBlocks {
     tbb::parallel_for(std::uint32_t{0}, count, [&](std::uint32_t blk) {
       std::uint32_t* off = counts(blk);
       const std::uint32_t e = end(blk);
+      #pragma GCC unroll 8
       for (std::uint32_t i = begin(blk); i < e; ++i) {
         const std::uint64_t it = item_at(i);
         store(off[(it >> shift) & mask]++, it);
@@ -240,6 +242,10 @@ inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uin
     std::uint64_t* t = dst;
     zero_counters(first, buckets);  // digit >= 4: a multiple of 4
     zero_counters(second, buckets);
+    // Unrolled eight times (here and in the scatter below, and in the blocks' passes): GCC
+    // kept the loops' bounds on the stack and reloaded them every item; the sort of the
+    // robot's codes took 3.7 -> 3.0 ms at one thread (docs/PERFORMANCE.md, change 102).
+    #pragma GCC unroll 8
     for (std::uint32_t j = 0; j < half; ++j) {
       ++first[(s[j] >> shift) & mask];
       ++second[(s[half + j] >> shift) & mask];
@@ -252,6 +258,7 @@ inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uin
       second[d] = sum + c0;
       sum += c0 + c1;
     }
+    #pragma GCC unroll 8
     for (std::uint32_t j = 0; j < half; ++j) {
       const std::uint64_t i0 = s[j], i1 = s[half + j];
       t[first[(i0 >> shift) & mask]++] = i0;
