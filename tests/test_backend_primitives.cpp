@@ -235,6 +235,31 @@ TEST(BackendSelect, SelectIndicesMatchesSerialCompaction) {
   }
 }
 
+TEST(BackendSelect, SelectAndCountMatchesSerialCompactionAndCount) {
+  cpu::Backend be;
+  std::mt19937 rng(9);
+  for (std::uint32_t n : {1u, 1000u, 16384u, 32769u, 49153u, 300001u}) {
+    for (std::uint32_t per_mille : {0u, 3u, 500u, 1000u}) {
+      std::vector<std::uint8_t> flag(n), mark(n);
+      for (auto& f : flag) f = rng() % 1000 < per_mille ? 1 : 0;
+      for (auto& m : mark) m = rng() % 3 == 0 ? 1 : 0;
+      std::vector<std::uint32_t> expected;
+      for (std::uint32_t i = 0; i < n; ++i)
+        if (flag[i]) expected.push_back(i);
+      const auto marked = static_cast<std::uint32_t>(std::count(mark.begin(), mark.end(), std::uint8_t{1}));
+      const std::uint8_t* fp = flag.data();
+      const std::uint8_t* mp = mark.data();
+      cpu::Buffer<std::uint32_t> got;
+      const auto r = be.select_and_count(
+          n, [=](std::uint32_t i) { return fp[i] != 0; }, [=](std::uint32_t i) { return mp[i] != 0; }, got, 3u);
+      ASSERT_EQ(r.selected, expected.size()) << "n=" << n << " per mille " << per_mille;
+      EXPECT_EQ(r.counted, marked) << "n=" << n;
+      ASSERT_EQ(got.size(), expected.size() + 3) << "room for the selected and the extra slots";
+      EXPECT_TRUE(std::equal(expected.begin(), expected.end(), got.data())) << "n=" << n << " per mille " << per_mille;
+    }
+  }
+}
+
 TEST(BackendReduce, MinMaxAndSumMatchSerial) {
   cpu::Backend be;
   std::mt19937 rng(6);

@@ -1,6 +1,7 @@
 // Stage 4, clusters: runs of equal top bits of the sorted codes. Count the run heads, then
 // compact them into cluster ranges (the seed's "compression" of segments: on a device flags, a
-// scan and a scatter; on the CPU two passes over blocks). The key is the top
+// scan and a scatter; on the CPU one pass over blocks that counts and gathers them,
+// Backend::select_and_count). The key is the top
 // `cluster_bits` (cells, and the size class when there is one), plus up to
 // `extra_cluster_bits` more while the mean cluster is larger than kMeanClusterTarget.
 #pragma once
