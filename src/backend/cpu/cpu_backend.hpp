@@ -134,43 +134,12 @@ class Backend {
   }
 
   /// Stream compaction of indices: writes every i in [0, n) with pred(i), in increasing order,
-  /// to out and returns how many there are (out has room for them all). Two passes over fixed
-  /// blocks, counting then writing from each block's offset, so no flag or rank array is made.
+  /// to out and returns how many there are (out has room for them all). select_and_count's
+  /// one pass with nothing counted.
   template <class Pred>
   std::uint32_t select_indices(std::uint32_t n, Pred pred, std::uint32_t* out) {
-    constexpr std::uint32_t kBlock = 1u << 14;
-    const std::uint32_t blocks = (n + kBlock - 1) / kBlock;
-    auto write = [&](std::uint32_t b, std::uint32_t e, std::uint32_t at) {
-      Pred local = pred;  // a local copy: see above
-      for (std::uint32_t i = b; i < e; ++i)
-        if (local(i)) out[at++] = i;
-      return at;
-    };
-    if (blocks <= 2) return write(0, n, 0);
-    std::vector<std::uint32_t> offset(blocks + 1, 0u);
-    tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-      Pred local = pred;
-      std::uint32_t c = 0;
-      const std::uint32_t e = std::min(n, (blk + 1) * kBlock);
-      for (std::uint32_t i = blk * kBlock; i < e; ++i) c += local(i) ? 1u : 0u;
-      offset[blk + 1] = c;
-    });
-    for (std::uint32_t blk = 0; blk < blocks; ++blk) offset[blk + 1] += offset[blk];
-    tbb::parallel_for(std::uint32_t{0}, blocks, [&](std::uint32_t blk) {
-      // Without a branch on pred, which mispredicts where it holds every few items (cluster
-      // heads of small clusters): every index is written at the block's next place, and kept
-      // there only when selected (the next selected one overwrites it otherwise). Once the
-      // block's places are full the writes go to a scratch word, not to the next block's.
-      Pred local = pred;
-      std::uint32_t at = offset[blk], sink = 0;
-      const std::uint32_t limit = offset[blk + 1], e = std::min(n, (blk + 1) * kBlock);
-      for (std::uint32_t i = blk * kBlock; i < e; ++i) {
-        std::uint32_t* dst = at < limit ? out + at : &sink;
-        *dst = i;
-        at += local(i) ? 1u : 0u;
-      }
-    });
-    return offset[blocks];
+    return select_into(n, pred, [](std::uint32_t) { return false; }, [out](std::uint32_t) { return out; })
+        .selected;
   }
 
   /// What select_and_count found: how many indices it selected and how many it counted.
@@ -180,50 +149,15 @@ class Backend {
   };
   /// select_indices and a count of count_if(i) over [0, n) in one pass over the input: `out`
   /// becomes a buffer of the selected indices, in increasing order, and `extra` slots more (the
-  /// caller's to write). Each fixed block gathers its selected indices at its own place in a
-  /// scratch array, which is then moved together (the selected few) to their places: one read of
-  /// the input instead of the three of a reduction and select_indices' two passes.
+  /// caller's to write). The clusters stage's heads and statistic in one read of the codes
+  /// instead of the three of a reduction and a compaction.
   template <class Pred, class Count>
   SelectCount select_and_count(std::uint32_t n, Pred pred, Count count_if, Buffer<std::uint32_t>& out,
                                std::uint32_t extra) {
-    constexpr std::uint32_t kBlock = 1u << 14;
-    const std::uint32_t blocks = (n + kBlock - 1) / kBlock;
-    Buffer<std::uint32_t> scratch(n, &memory_);
-    std::vector<std::uint32_t> selected(blocks + 1, 0u), counted(blocks, 0u);
-    auto gather = [&](std::uint32_t blk) {
-      // Without a branch on pred (select_indices' write pass says why): every index is written
-      // at the block's next place and kept only when selected. The place never passes the
-      // index's own, so the writes stay in the block's part of the scratch.
-      Pred p = pred;  // local copies: see above
-      Count c = count_if;
-      std::uint32_t* dst = scratch.data() + std::size_t{blk} * kBlock;
-      std::uint32_t at = 0, k = 0;
-      const std::uint32_t b = blk * kBlock, e = std::min(n, b + kBlock);
-      for (std::uint32_t i = b; i < e; ++i) {
-        dst[at] = i;
-        at += p(i) ? 1u : 0u;
-        k += c(i) ? 1u : 0u;
-      }
-      selected[blk + 1] = at;
-      counted[blk] = k;
-    };
-    if (blocks <= 2) {
-      for (std::uint32_t blk = 0; blk < blocks; ++blk) gather(blk);
-    } else {
-      tbb::parallel_for(std::uint32_t{0}, blocks, gather);
-    }
-    std::uint32_t total_counted = 0;
-    for (std::uint32_t blk = 0; blk < blocks; ++blk) {
-      selected[blk + 1] += selected[blk];
-      total_counted += counted[blk];
-    }
-    out = alloc<std::uint32_t>(std::size_t{selected[blocks]} + extra);
-    std::uint32_t* o = out.data();
-    for_each(blocks, [&](std::uint32_t blk) {
-      const std::uint32_t m = selected[blk + 1] - selected[blk];
-      if (m) std::memcpy(o + selected[blk], scratch.data() + std::size_t{blk} * kBlock, m * sizeof(std::uint32_t));
-    }, 1);
-    return {selected[blocks], total_counted};
+    return select_into(n, pred, count_if, [&](std::uint32_t selected) {
+      out = alloc<std::uint32_t>(std::size_t{selected} + extra);
+      return out.data();
+    });
   }
 
   /// Sorts `codes` stably by their bits below end_bit: `codes` then holds the sorted codes (it
@@ -292,6 +226,51 @@ class Backend {
   MemoryCounter& memory() { return memory_; }
 
  private:
+  /// The compaction behind select_indices and select_and_count: each fixed block of kSelectBlock
+  /// indices gathers its selected ones at its own place in a scratch array, in one pass that
+  /// also counts count_if, and the selected (the few) then move to their places in
+  /// dest(total), a pointer with room for them. Without a branch on pred, which mispredicts
+  /// where it holds every few items (cluster heads of small clusters): every index is written
+  /// at the block's next place and kept only when selected; that place never passes the
+  /// index's own, so the writes stay in the block's part of the scratch.
+  static constexpr std::uint32_t kSelectBlock = 1u << 14;
+  template <class Pred, class Count, class Dest>
+  SelectCount select_into(std::uint32_t n, Pred pred, Count count_if, Dest dest) {
+    const std::uint32_t blocks = (n + kSelectBlock - 1) / kSelectBlock;
+    Buffer<std::uint32_t> scratch(n, &memory_);
+    std::vector<std::uint32_t> selected(blocks + 1, 0u), counted(blocks, 0u);
+    auto gather = [&](std::uint32_t blk) {
+      Pred p = pred;  // local copies: see above
+      Count c = count_if;
+      std::uint32_t* to = scratch.data() + std::size_t{blk} * kSelectBlock;
+      std::uint32_t at = 0, k = 0;
+      const std::uint32_t b = blk * kSelectBlock, e = std::min(n, b + kSelectBlock);
+      for (std::uint32_t i = b; i < e; ++i) {
+        to[at] = i;
+        at += p(i) ? 1u : 0u;
+        k += c(i) ? 1u : 0u;
+      }
+      selected[blk + 1] = at;
+      counted[blk] = k;
+    };
+    if (blocks <= 2) {
+      for (std::uint32_t blk = 0; blk < blocks; ++blk) gather(blk);
+    } else {
+      tbb::parallel_for(std::uint32_t{0}, blocks, gather);
+    }
+    std::uint32_t total_counted = 0;
+    for (std::uint32_t blk = 0; blk < blocks; ++blk) {
+      selected[blk + 1] += selected[blk];
+      total_counted += counted[blk];
+    }
+    std::uint32_t* o = dest(selected[blocks]);
+    for_each(blocks, [&](std::uint32_t blk) {
+      const std::uint32_t m = selected[blk + 1] - selected[blk];
+      if (m) std::memcpy(o + selected[blk], scratch.data() + std::size_t{blk} * kSelectBlock, m * sizeof(std::uint32_t));
+    }, 1);
+    return {selected[blocks], total_counted};
+  }
+
   static constexpr std::uint32_t kQueueChunk = 256;
   MemoryCounter memory_;
 };
