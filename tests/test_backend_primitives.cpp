@@ -81,8 +81,10 @@ TEST(BackendSort, InCacheSortOfBothHalvesMatchesSort) {
     }
     std::vector<std::uint64_t> want = items;
     std::sort(want.begin(), want.end());
-    cpu::sort_items_in_cache(items.data(), spare.data(), m);
-    ASSERT_EQ(items, want) << "trial " << trial << " m " << m << " key bits " << key_bits;
+    const std::uint64_t* sorted = cpu::sort_items_in_cache(items.data(), spare.data(), m);
+    ASSERT_TRUE(sorted == items.data() || sorted == spare.data());
+    ASSERT_EQ(std::vector<std::uint64_t>(sorted, sorted + m), want)
+        << "trial " << trial << " m " << m << " key bits " << key_bits;
   }
 }
 

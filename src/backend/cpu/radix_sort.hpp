@@ -202,7 +202,9 @@ inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
 #endif
 }
 
-/// Sorts a[0, m) ascending in cache, with spare[0, m) as the other buffer: insertion for a few
+/// Sorts a[0, m) ascending in cache, with spare[0, m) as the other buffer, and returns where
+/// the sorted items lie (a or spare: an odd number of passes ends in spare, and copying them
+/// back cost a twelfth of the passes; docs/PERFORMANCE.md, change 103). Insertion for a few
 /// items, else LSD passes over the bits that vary among them, digits sized to m. Items are
 /// unique when an index rides in the low word, so ascending order is the stable order by key.
 ///
@@ -211,12 +213,13 @@ inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
 /// the two halves of its items in one loop, the second half from its own counters and offsets
 /// (after the first half's items of each digit): two independent chains, and the order stays
 /// stable.
-inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uint32_t m) {
+[[nodiscard]] inline const std::uint64_t* sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare,
+                                                              std::uint32_t m) {
   constexpr std::uint32_t kInsertionItems = 16;
   constexpr int kMaxDigit = 11;
   if (m <= kInsertionItems) {
     core::insertion_sort(a, m);
-    return;
+    return a;
   }
   std::uint64_t o = 0, x = ~0ull;
   for (std::uint32_t j = 0; j < m; ++j) {
@@ -224,7 +227,7 @@ inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uin
     x &= a[j];
   }
   const std::uint64_t varying = (o ^ x) >> 32;  // key bits only: the low word is the index
-  if (varying == 0) return;                     // equal keys: already in index order
+  if (varying == 0) return a;                   // equal keys: already in index order
   const int lo = __builtin_ctzll(varying), hi = 64 - __builtin_clzll(varying);
   int digit = 4;
   while (digit < kMaxDigit && (1u << digit) < m) ++digit;
@@ -267,7 +270,7 @@ inline void sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare, std::uin
     if (m & 1) t[second[(s[m - 1] >> shift) & mask]++] = s[m - 1];
     std::swap(src, dst);
   }
-  if (src != a) std::copy(src, src + m, a);
+  return src;
 }
 
 }  // namespace hlbvh::cpu

@@ -223,8 +223,12 @@ inline void sort_codes(Buffer<std::uint64_t>& codes, std::uint32_t* order, std::
         }
         std::uint64_t spare[detail::kStackRun];
         if (m > detail::kStackRun && scratch.size() < m) scratch.resize(m);
-        sort_items_in_cache(h + b, m > detail::kStackRun ? scratch.data() : spare, m);
-        sort_runs(run_sort, b, e, e, true, low_bits, add_long_run);  // neighbours' buckets are being sorted
+        // Phase 2 reads the bucket where its sort left it (in h, or in the spare buffer),
+        // through a view whose positions start at the bucket's. Its runs are at most m long,
+        // so none is long (m <= kLocalRun).
+        const std::uint64_t* sorted = sort_items_in_cache(h + b, m > detail::kStackRun ? scratch.data() : spare, m);
+        const detail::RunSort bucket{sorted, in, run_sort.out + b, run_sort.order + b, run_sort.low_mask};
+        sort_runs(bucket, 0, m, m, true, low_bits, add_long_run);  // neighbours' buckets are being sorted
       }
     });
   };
