@@ -142,6 +142,21 @@ inline void update_neighbours(float* best, std::uint32_t* nearest, std::uint32_t
   _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j0), _mm_or_si128(_mm_and_si128(wi, vi), _mm_andnot_si128(wi, nj)));
 }
 
+/// The item's own side: its best becomes `right`, at position `right_at`, only when strictly
+/// nearer (the left neighbours it was found among lie lower still). By masks: as a
+/// conditional, GCC made it a branch that mispredicted about twice a cluster (cachegrind on
+/// the robot; docs/PERFORMANCE.md, change 104).
+inline void keep_if_nearer(float* best, std::uint32_t* nearest, std::uint32_t i, __m128 right,
+                           std::uint32_t right_at) {
+  const __m128 b = _mm_load_ss(best + i);
+  const __m128 win = _mm_cmplt_ss(right, b);
+  _mm_store_ss(best + i, _mm_or_ps(_mm_and_ps(win, right), _mm_andnot_ps(win, b)));
+  const __m128i w = _mm_castps_si128(win);
+  const __m128i at = _mm_cvtsi32_si128(static_cast<std::int32_t>(right_at));
+  const __m128i was = _mm_cvtsi32_si128(static_cast<std::int32_t>(nearest[i]));
+  nearest[i] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_or_si128(_mm_and_si128(w, at), _mm_andnot_si128(w, was))));
+}
+
 #if HLBVH_AVX_CLUSTERING
 /// The arrays of a small top task's items that its nearest-neighbour pass reads and writes
 /// (SmallTopItems<SimdSweep> below), kTopMergeRadius entries of padding after the items.
@@ -254,11 +269,7 @@ struct SmallTopItems<core::SimdSweep> {
       __m128i p = _mm_or_si128(_mm_and_si128(at_min, jmin), _mm_andnot_si128(at_min, _mm_set1_epi32(0x7fffffff)));
       p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(2, 3, 0, 1)));
       p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(1, 0, 3, 2)));
-      const float right = _mm_cvtss_f32(m);
-      const auto right_at = static_cast<std::uint32_t>(_mm_cvtsi128_si32(p));
-      const bool nearer = right < best[i];
-      best[i] = nearer ? right : best[i];
-      nearest[i] = nearer ? right_at : nearest[i];
+      simd_clustering::keep_if_nearer(best, nearest, i, m, static_cast<std::uint32_t>(_mm_cvtsi128_si32(p)));
     }
   }
 

@@ -70,11 +70,7 @@ __attribute__((target("avx"))) void find_nearest_wide(const WideItems& it, std::
     __m128i p = lane_min(_mm_castps_si128(_mm256_castps256_ps128(pick)), _mm_castps_si128(_mm256_extractf128_ps(pick, 1)));
     p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(2, 3, 0, 1)));
     p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(1, 0, 3, 2)));
-    const float right = _mm_cvtss_f32(m);
-    const std::uint32_t right_at = i + static_cast<std::uint32_t>(_mm_cvtsi128_si32(p));
-    const bool nearer = right < it.best[i];
-    it.best[i] = nearer ? right : it.best[i];
-    it.nearest[i] = nearer ? right_at : it.nearest[i];
+    keep_if_nearer(it.best, it.nearest, i, m, i + static_cast<std::uint32_t>(_mm_cvtsi128_si32(p)));
   }
 }
 
