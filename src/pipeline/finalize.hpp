@@ -246,10 +246,15 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel, std:
   auto prefetch_block = [&lv](std::uint32_t id) {
     const std::uint32_t dfs = lv.place[id].dfs;
     if (dfs == kSkip || dfs == core::kInvalid) return;
-    const core::Subtree sub = lv.tree.node_sub[id];
+    core::prefetch(lv.tree.node_sub + id);  // the copy's record
     const Node* src = lv.blocks + lv.block_at[id];
     // 2 nodes a line; the destination is written by streaming stores, which need no fetch.
-    for (std::uint32_t j = 0; j < sub.size && j < 16; j += 2) core::prefetch(src + j);
+    // Always 8 lines, whatever the block's size: the loop's exit on the size mispredicted
+    // about once a block, and the lines past a small block's end hold the blocks its thread
+    // built before it, which the copies in root order have just read (docs/PERFORMANCE.md,
+    // change 105).
+    #pragma GCC unroll 8
+    for (std::uint32_t j = 0; j < 16; j += 2) core::prefetch(src + j);
   };
   be.for_each(sparse_chunks + root_chunks, [=](std::uint32_t c) {
     std::uint32_t roots[kChunk];
