@@ -252,8 +252,7 @@ void copy_blocks(B& be, const LayoutView& lv, const std::uint8_t* parallel, std:
     // Always 8 lines, whatever the block's size: the loop's exit on the size mispredicted
     // about once a block, and the lines past a small block's end hold the blocks its thread
     // built before it, which the copies in root order have just read (docs/PERFORMANCE.md,
-    // change 105).
-    #pragma GCC unroll 8
+    // change 105). GCC unrolls the constant count whole.
     for (std::uint32_t j = 0; j < 16; j += 2) core::prefetch(src + j);
   };
   be.for_each(sparse_chunks + root_chunks, [=](std::uint32_t c) {
