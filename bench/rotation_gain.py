@@ -9,10 +9,11 @@ SAH cost (as `hlbvh::sah_cost`: traversal and intersection cost 1, over the root
 and after, so a change to the builder can be judged by how far its trees are from this local
 optimum. Pure Python: a few seconds per 100K nodes.
 
-    python3 bench/rotation_gain.py TREE.bvh [--max-prims N] [--min-prims N] [--keep-order]
+    python3 bench/rotation_gain.py TREE.bvh [--max-prims N] [--min-prims N] [--keep-order | --across-only]
 
 --max-prims / --min-prims rotate only at nodes with at most / at least that many primitives
-below; --keep-order allows only the two rotations that keep the leaves' left-to-right order.
+below; --keep-order allows only the two rotations that keep the leaves' left-to-right order;
+--across-only only the swaps of two grandchildren across, which keep every subtree's depth.
 """
 import argparse
 import struct
@@ -63,19 +64,19 @@ class Tree:
         root = half_area(self.box[0])
         return total / root if root > 0 else 0.0
 
-    def rotate(self, x, keep_order):
+    def rotate(self, x, keep_order, across_only=False):
         """Applies node x's best rotation; returns whether there was one."""
         l, r = self.child[x]
         box, area = self.box, lambda p, q: half_area(union(box[p], box[q]))
         best, choice = 0.0, None
-        if self.child[l]:
+        if self.child[l] and not across_only:
             a, b = self.child[l]
             moves = [(a, b)] if keep_order else [(a, b), (b, a)]
             for stay, move in moves:  # x = (stay, l'), l' = (move, r)
                 gain = area(move, r) - half_area(box[l])
                 if gain < best:
                     best, choice = gain, ("left", stay, move)
-        if self.child[r]:
+        if self.child[r] and not across_only:
             c, d = self.child[r]
             moves = [(d, c)] if keep_order else [(d, c), (c, d)]
             for stay, move in moves:  # x = (r', stay), r' = (l, move)
@@ -112,6 +113,7 @@ def main():
     ap.add_argument("--max-prims", type=int, default=None)
     ap.add_argument("--min-prims", type=int, default=0)
     ap.add_argument("--keep-order", action="store_true")
+    ap.add_argument("--across-only", action="store_true")
     args = ap.parse_args()
     t = Tree(load(args.tree))
     before = t.sah()
@@ -125,7 +127,7 @@ def main():
         prims[x] = below
         if below < args.min_prims or (args.max_prims is not None and below > args.max_prims):
             continue
-        rotations += t.rotate(x, args.keep_order)
+        rotations += t.rotate(x, args.keep_order, args.across_only)
     after = t.sah()
     ratio = after / before if before > 0 else 1.0
     print(f"{args.tree}: SAH {before:.4f} -> {after:.4f} ({ratio:.4f}), {rotations} rotations "
