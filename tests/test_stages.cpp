@@ -362,6 +362,34 @@ TEST(Stages, BottomBlocksBuildTheBreadthFirstTree) {
   }
 }
 
+/// The SAH cost of a whole build's root (its record, in scene area units) with the top level's
+/// rotations at their default threshold or off.
+template <class B>
+float root_cost(const test::Scene& scene, bool rotate) {
+  B be;
+  pipeline::BuildState<B, std::uint64_t> s;
+  pipeline::BuildParams params = pipeline::build_params(Options{});
+  if (!rotate) params.rotate_min_prims = ~0u;
+  const pipeline::PipelineOutcome r = pipeline::run_pipeline(be, pipeline::triangle_source(scene.view()), params, s);
+  EXPECT_EQ(r.bad_index_primitive, core::kInvalid);
+  return s.node_sub.data()[s.root].cost;
+}
+
+TEST(Stages, TopRotationsLowerTheCostOfWholeBuilds) {
+  // Clusters of a few triangles, many of them: top nodes far above the rotation threshold. The
+  // breadth-first backend rotates in its bounds stage, the CPU while it builds: both gain.
+  const test::Scene scenes[] = {test::uniform_scene(30000, 11), test::clustered_scene(30000, 12),
+                                test::teapot_stadium_scene(30000, 13)};
+  int lower = 0;
+  for (const test::Scene& scene : scenes) {
+    const float off = root_cost<cpu::Backend>(scene, false), on = root_cost<cpu::Backend>(scene, true);
+    EXPECT_LE(on, off * (1.0f + 1e-6f)) << scene.name;
+    EXPECT_EQ(root_cost<BreadthFirstBackend>(scene, true), on) << scene.name;
+    lower += on < off ? 1 : 0;
+  }
+  EXPECT_GT(lower, 0) << "rotations should find something to gain on these scenes";
+}
+
 /// A small top-level task over `list` (clusters in permutation order), whose first position is
 /// `first`, by the reference clustering.
 std::uint32_t serial_small_top(const State& s, const std::vector<std::uint32_t>& list, std::uint32_t first,
@@ -424,6 +452,7 @@ TEST(Stages, TopLevelMatchesSerialSah) {
       State s;
       run_bottom(be, scene, with_clusters(bits), s);
       ASSERT_GT(s.num_clusters, 2 * pipeline::kSmallTopTask);
+      s.params.rotate_min_prims = ~0u;  // the reference does not rotate (top_rotate.hpp)
       pipeline::emit_top(be, s);
 
       std::vector<std::uint32_t> perm(s.num_clusters);

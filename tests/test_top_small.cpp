@@ -15,6 +15,7 @@
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/top_block.hpp"
+#include "pipeline/top_rotate.hpp"
 #include "pipeline/top_small.hpp"
 #include "support/reference_ploc.hpp"
 
@@ -80,15 +81,17 @@ Result unbuilt(const ClusterSet& s) {
   return r;
 }
 
+/// The task built by build_small_top; its nodes of at least `rotate_min_prims` primitives
+/// rotated as they are made (the default: none, the clustering alone).
 template <class Sweep>
-Result run(const ClusterSet& s) {
+Result run(const ClusterSet& s, std::uint32_t rotate_min_prims = ~0u) {
   const auto k = static_cast<std::uint32_t>(s.box.size());
   Result r = unbuilt(s);
   std::vector<std::uint32_t> leaf_count = s.leaf_count;
-  const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
-                                s.sorted_boxes.data(), r.top_left.data(), /*top_base=*/0u,
-                                core::CostModel{1.0f, 1.0f, 8u},
-                                kScale};
+  const pipeline::TreeView tree{r.children.data(),  r.node_box.data(), r.node_sub.data(),
+                                leaf_count.data(),  s.sorted_boxes.data(), r.top_left.data(),
+                                /*top_base=*/0u,    core::CostModel{1.0f, 1.0f, 8u},
+                                kScale,             /*merge_size=*/0u, rotate_min_prims};
   const pipeline::TopView v{tree, r.perm.data(), s.box.data(), s.centroid.data(), s.prims.data(),
                             r.external.data(), 16};
   pipeline::build_small_top<Sweep>(v, core::external_slot(k), 0u, k);
@@ -108,8 +111,9 @@ TEST(TopSmall, HostSimdSweepBuildsThePlainFloatTree) {
   for (int trial = 0; trial < 400; ++trial) {
     const std::uint32_t k = 2 + rng() % (pipeline::kSmallTopTask - 1);
     const ClusterSet s = random_clusters(k, rng);
-    const Result want = run<core::ScalarSweep>(s);
-    const Result got = run<core::SimdSweep>(s);
+    // Every node rotated (top_rotate.hpp), which reads the same records in both forms.
+    const Result want = run<core::ScalarSweep>(s, 0u);
+    const Result got = run<core::SimdSweep>(s, 0u);
     ASSERT_TRUE(same_bytes(want.perm, got.perm)) << "trial " << trial << " k " << k;
     ASSERT_TRUE(same_bytes(want.children, got.children)) << "trial " << trial;
     ASSERT_TRUE(same_bytes(want.external, got.external)) << "trial " << trial;
@@ -330,8 +334,8 @@ TEST(TopSmall, BinCutSidesEqualTheBinIndexComparison) {
   }
 }
 
-/// The same task built by plain recursion, both children after the node: what TopBlockBuilder's
-/// loop over the larger child must equal.
+/// The same task built by plain recursion, both children after the node, and the node then
+/// rotated: what TopBlockBuilder's loop over the larger child must equal.
 void recursive_top(pipeline::TopBlockBuilder& b, const pipeline::TopView& v, std::uint32_t slot, std::uint32_t begin,
                    std::uint32_t end, const core::Aabb& cb) {
   if (end - begin == 1) {
@@ -348,6 +352,7 @@ void recursive_top(pipeline::TopBlockBuilder& b, const pipeline::TopView& v, std
   recursive_top(b, v, core::child_slot(id, 0), begin, sp.mid, sp.cb[0]);
   recursive_top(b, v, core::child_slot(id, 1), sp.mid, end, sp.cb[1]);
   v.tree.update(id, true);
+  pipeline::rotate_top_node(v.tree, nullptr, id);
 }
 
 /// Random cluster sets, built with chains of 64 (the default) and of 1 to 3 nodes (so that
@@ -363,9 +368,11 @@ TEST(TopBlock, LoopOverTheLargerChildBuildsTheRecursiveTree) {
     auto build = [&](bool loop) {
       Result r = unbuilt(s);
       std::vector<std::uint32_t> leaf_count = s.leaf_count, tmp(k);
+      // Every node rotated: the loop's order (deepest first along a chain) and the recursion's
+      // must give the same rotations.
       const pipeline::TreeView tree{r.children.data(), r.node_box.data(), r.node_sub.data(), leaf_count.data(),
                                     s.sorted_boxes.data(), r.top_left.data(), 0u, core::CostModel{1.0f, 1.0f, 8u},
-                                    kScale};
+                                    kScale, 0u, 0u};
       const pipeline::TopView v{tree, r.perm.data(), s.box.data(), s.centroid.data(), s.prims.data(),
                                 r.external.data(), 16};
       core::Aabb cb = core::empty_box();
@@ -385,6 +392,96 @@ TEST(TopBlock, LoopOverTheLargerChildBuildsTheRecursiveTree) {
     ASSERT_TRUE(same_bytes(want.node_box, got.node_box)) << "trial " << trial;
     ASSERT_TRUE(same_bytes(want.node_sub, got.node_sub)) << "trial " << trial;
     ASSERT_TRUE(same_bytes(want.top_left, got.top_left)) << "trial " << trial;
+  }
+}
+
+/// Walks the tree below `root`: every cluster (a leaf reference) met once, each node's box
+/// holding its children's, its record's primitive count their sum and its left child's record
+/// that child's. Returns the clusters met.
+std::uint32_t check_tree(const Result& r, const ClusterSet& s, std::uint32_t root) {
+  std::vector<int> seen(s.box.size() + s.sorted_boxes.size(), 0);
+  std::uint32_t clusters = 0;
+  auto prims_of = [&](std::uint32_t ref) {
+    return core::is_leaf_ref(ref) ? s.leaf_count[core::ref_index(ref)] : r.node_sub[ref].prims;
+  };
+  auto box_of = [&](std::uint32_t ref) {
+    return core::is_leaf_ref(ref) ? s.sorted_boxes[core::ref_index(ref)] : r.node_box[ref];
+  };
+  std::vector<std::uint32_t> stack{root};
+  while (!stack.empty()) {
+    const std::uint32_t x = stack.back();
+    stack.pop_back();
+    if (core::is_leaf_ref(x)) {
+      EXPECT_EQ(seen[core::ref_index(x)]++, 0) << "cluster met twice";
+      ++clusters;
+      continue;
+    }
+    const std::uint32_t l = r.children[2 * x], rt = r.children[2 * x + 1];
+    EXPECT_EQ(r.node_sub[x].prims, prims_of(l) + prims_of(rt)) << "node " << x;
+    EXPECT_EQ(r.top_left[x].prims, prims_of(l)) << "node " << x;
+    for (std::uint32_t c : {l, rt}) {
+      const core::Aabb b = box_of(c), p = r.node_box[x];
+      EXPECT_TRUE(p.lo.x <= b.lo.x && p.lo.y <= b.lo.y && p.lo.z <= b.lo.z && b.hi.x <= p.hi.x &&
+                  b.hi.y <= p.hi.y && b.hi.z <= p.hi.z)
+          << "node " << x;
+      stack.push_back(c);
+    }
+  }
+  return clusters;
+}
+
+TEST(TopRotate, RotationsNeverRaiseTheCostAndKeepEveryCluster) {
+  std::mt19937 rng(53);
+  int rotated = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const std::uint32_t k = 2 + rng() % (pipeline::kSmallTopTask - 1);
+    const ClusterSet s = random_clusters(k, rng);
+    const Result plain = run<core::DefaultSweep>(s);
+    const Result turned = run<core::DefaultSweep>(s, 0u);
+    const std::uint32_t root = turned.external[k];
+    ASSERT_EQ(check_tree(turned, s, root), k) << "trial " << trial;
+    ASSERT_EQ(root, plain.external[k]) << "a rotation keeps the node it is made at";
+    const float before = plain.node_sub[root].cost, after = turned.node_sub[root].cost;
+    EXPECT_LE(after, before * (1.0f + 1e-6f)) << "trial " << trial << " k " << k;
+    rotated += turned.children != plain.children ? 1 : 0;
+  }
+  EXPECT_GT(rotated, 30) << "the trials should exercise rotations";
+}
+
+/// Node 0 over cluster A and node 1, node 1 over B and C: A and B lie together, C far away, so
+/// C goes up to node 0 and A down into node 1.
+TEST(TopRotate, AFarGrandchildMovesUpAndTheNearChildDown) {
+  const core::Aabb a{{0, 0, 0}, {1, 1, 1}}, b{{1, 0, 0}, {2, 1, 1}}, c{{100, 0, 0}, {101, 1, 1}};
+  std::vector<core::Aabb> sorted{a, b, c};
+  std::vector<std::uint32_t> leaf_count{1, 1, 1};
+  const std::uint32_t A = core::leaf_ref(0), B = core::leaf_ref(1), C = core::leaf_ref(2);
+  for (std::uint32_t min_prims : {0u, 3u, 4u}) {
+    std::vector<std::uint32_t> children{A, 1u, B, C};
+    std::vector<core::Aabb> node_box(2);
+    std::vector<core::Subtree> node_sub(2);
+    std::vector<pipeline::LeftChild> top_left(2);
+    std::vector<std::uint8_t> flags{pipeline::kLevelNode, pipeline::kSerialNode};
+    const pipeline::TreeView tv{children.data(), node_box.data(), node_sub.data(), leaf_count.data(), sorted.data(),
+                                top_left.data(), 0u, core::CostModel{1.0f, 1.0f, 8u}, kScale, 0u, min_prims};
+    tv.update(1, true);
+    tv.update(0, true);
+    const float before = node_sub[0].cost;
+    const bool turned = pipeline::rotate_top_node(tv, flags.data(), 0);
+    if (min_prims > 3) {  // node 0 holds 3 primitives: below the threshold
+      EXPECT_FALSE(turned);
+      EXPECT_EQ(children, (std::vector<std::uint32_t>{A, 1u, B, C}));
+      continue;
+    }
+    ASSERT_TRUE(turned);
+    EXPECT_EQ(children, (std::vector<std::uint32_t>{C, 1u, B, A}));
+    EXPECT_EQ(node_box[1].lo.x, 0.0f);
+    EXPECT_EQ(node_box[1].hi.x, 2.0f);
+    EXPECT_EQ(node_box[0].hi.x, 101.0f);
+    EXPECT_LT(node_sub[0].cost, before);
+    EXPECT_EQ(node_sub[0].size, 3u);
+    EXPECT_EQ(top_left[0].prims, 1u);  // C
+    EXPECT_EQ(flags[1], pipeline::kLevelNode) << "a node whose children change takes its parent's flag";
+    EXPECT_FALSE(pipeline::rotate_top_node(tv, flags.data(), 0)) << "one pass leaves nothing to gain here";
   }
 }
 

@@ -3,7 +3,12 @@
 // leaf when that costs no more (core/subtree.hpp).
 #pragma once
 
+#include <utility>
+#include <vector>
+
+#include "core/emit.hpp"
 #include "pipeline/build_state.hpp"
+#include "pipeline/top_rotate.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -41,12 +46,57 @@ void bottom_bounds(B& be, BuildState<B, Key>& s) {
   });
 }
 
+/// Lists the level-pass nodes again by depth, from the root down, after rotations moved some
+/// of them to other depths: finalize visits these lists top-down, a parent's level before its
+/// children's.
+template <class B, class Key>
+void relist_top_levels(B& be, BuildState<B, Key>& s) {
+  const TreeView tv = tree_view(s);
+  const std::uint8_t* flags = s.parallel.data();
+  std::uint32_t* levels = s.top_levels.data();  // room for every top node: C - 1 >= their count
+  be.write(levels, s.root);
+  std::vector<std::uint32_t> offsets{0u, 1u};
+  for (;;) {
+    const std::uint32_t b = offsets[offsets.size() - 2], e = offsets.back();
+    const std::uint32_t* in = levels + b;
+    const std::uint32_t pushed = be.template push_queue<std::uint32_t, 2>(
+        e - b,
+        [=] HLBVH_LAMBDA(std::uint32_t i) {
+          core::Emit<std::uint32_t, 2> out;
+          for (std::uint32_t side = 0; side < 2; ++side) {
+            const std::uint32_t c = tv.children[2 * in[i] + side];
+            if (tv.is_top(c) && flags[c] == kLevelNode) out.push(c);
+          }
+          return out;
+        },
+        levels + e);
+    if (pushed == 0) break;
+    offsets.push_back(e + pushed);
+  }
+  s.top_level_offsets = std::move(offsets);
+}
+
 /// Top level: boxes and subtrees of the top nodes built level by level (a sampled task's bins
-/// do not cover all of its clusters, so the boxes come from the children).
+/// do not cover all of its clusters, so the boxes come from the children), each node then
+/// rotated (top_rotate.hpp: the nodes of one level own disjoint subtrees), and the levels
+/// listed again.
 template <class B, class Key>
 void top_bounds(B& be, BuildState<B, Key>& s) {
   if (s.top_level_offsets.size() < 2) return;
-  update_levels_bottom_up(be, tree_view(s), s.top_levels.data(), s.top_level_offsets, true);
+  const TreeView tv = tree_view(s);
+  std::uint8_t* flags = s.parallel.data();
+  const std::uint32_t* levels = s.top_levels.data();
+  const std::vector<std::uint32_t>& offsets = s.top_level_offsets;
+  for (std::size_t l = offsets.size() - 1; l-- > 0;) {
+    const std::uint32_t* level = levels + offsets[l];
+    be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
+      const std::uint32_t id = level[i];
+      if (id == core::kInvalid) return;
+      tv.update(id, true);
+      rotate_top_node(tv, flags, id);
+    });
+  }
+  relist_top_levels(be, s);
 }
 
 }  // namespace hlbvh::pipeline

@@ -10,6 +10,7 @@
 #include "core/sah_bins.hpp"
 #include "core/subtree.hpp"
 #include "hlbvh/node.hpp"
+#include "pipeline/top_rotate.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -24,6 +25,9 @@ struct BuildParams {
   int sah_bins;
   core::CostModel cost;
   std::uint32_t bottom_merge_size;  // Options::bottom_merge_size
+  /// Top nodes of at least this many primitives are rotated (top_rotate.hpp); the stage tests
+  /// set it above every count to compare the top level with their serial reference.
+  std::uint32_t rotate_min_prims = kRotateMinPrims;
 };
 
 template <class B, class Key>
@@ -101,7 +105,7 @@ template <class B, class Key>
 TreeView tree_view(BuildState<B, Key>& s) {
   return TreeView{s.children.data(), s.node_box.data(), s.node_sub.data(), s.leaf_count.data(),
                   s.sorted_boxes.data(), s.top_left.data(), s.top_base, s.params.cost, s.area_scale,
-                  s.params.bottom_merge_size};
+                  s.params.bottom_merge_size, s.params.rotate_min_prims};
 }
 
 }  // namespace hlbvh::pipeline

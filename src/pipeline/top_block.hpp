@@ -10,6 +10,7 @@
 
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
+#include "pipeline/top_rotate.hpp"
 #include "pipeline/top_small.hpp"
 
 namespace hlbvh::pipeline {
@@ -150,7 +151,13 @@ class TopBlockBuilder {
       v_.link(slot, v_.external[v_.perm[begin]]);
     else
       build_small_top(v_, slot, begin, end);
-    while (depth > 0) v_.tree.update(chain[--depth], true);
+    // Deepest first, each node then rotated (top_rotate.hpp): one thread's nodes, whose flags
+    // are all the same.
+    while (depth > 0) {
+      const std::uint32_t id = chain[--depth];
+      v_.tree.update(id, true);
+      rotate_top_node(v_.tree, nullptr, id);
+    }
   }
 
   /// The binned SAH node over positions [begin, end) (at least two), its positions partitioned.

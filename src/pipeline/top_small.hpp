@@ -10,6 +10,7 @@
 #include "core/refs.hpp"
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
+#include "pipeline/top_rotate.hpp"
 #include "pipeline/tree_view.hpp"
 
 #if HLBVH_SIMD_SWEEP
@@ -356,6 +357,7 @@ HLBVH_HD inline void build_small_top(const TopView& v, std::uint32_t slot, std::
       v.tree.children[2 * id + 1] = items.ref[j];
       v.tree.node_box[id] = Sweep::aabb(merged);
       v.tree.update_from_boxes<Sweep>(id, items.box[i], items.box[j], merged);  // children made before it
+      rotate_top_node(v.tree, nullptr, id);  // keeps its box (top_rotate.hpp); one thread's nodes
       items.set(at, merged, id, v.tree.scale);
     };
     n = merge_mutual_pairs(items, n, make_node);

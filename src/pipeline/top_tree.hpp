@@ -20,6 +20,7 @@
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/top_block.hpp"
+#include "pipeline/top_rotate.hpp"
 #include "pipeline/tree_view.hpp"
 
 namespace hlbvh::pipeline {
@@ -54,7 +55,10 @@ class TopTreeBuilder {
     }
     TopBlockBuilder(v_, tmp_).build(t.slot, t.begin, t.end, t.cbounds);
     smaller.wait();
-    for (std::size_t i = path.size(); i-- > 0;) v_.tree.update(path[i], true);
+    for (std::size_t i = path.size(); i-- > 0;) {
+      v_.tree.update(path[i], true);
+      rotate_top_node(v_.tree, parallel_, path[i]);  // its subtree is done (top_rotate.hpp)
+    }
   }
 
  private:

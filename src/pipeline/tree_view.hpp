@@ -64,6 +64,7 @@ struct TreeView {
   core::CostModel cost;
   core::AreaScale scale;
   std::uint32_t merge_size;  // bottom ranges of 2 to this many primitives are built by merging
+  std::uint32_t rotate_min_prims;  // top nodes of at least this many primitives are rotated
 
   /// The box of a leaf, in the box form of `Sweep` (core/sweep_box.hpp).
   template <class Sweep = core::ScalarSweep>
@@ -82,6 +83,13 @@ struct TreeView {
       return {b, subtree_of<core::ScalarSweep>(ref, b)};
     }
     return {node_box[ref], node_sub[ref]};
+  }
+
+  /// The box of what a reference names (info() without the subtree).
+  HLBVH_HD core::Aabb box_of(std::uint32_t ref) const {
+    if (!core::is_leaf_ref(ref)) return node_box[ref];
+    const std::uint32_t first = core::ref_index(ref);
+    return leaf_box(first, leaf_count[first]);
   }
 
   /// Computes an inner node's subtree from its children (its box must be set, or is set here
