@@ -13,15 +13,21 @@
 
 namespace hlbvh::pipeline {
 
-/// Runs update() over the levels of a level list, deepest first.
+/// Makes every node of a level list final, deepest level first: its box and record from its
+/// children, and, given the top level's flags, then its rotation (top_rotate.hpp; the nodes of
+/// one level own disjoint subtrees).
 template <class B>
 void update_levels_bottom_up(B& be, const TreeView& tv, const std::uint32_t* levels,
-                             const std::vector<std::uint32_t>& offsets, bool set_box) {
+                             const std::vector<std::uint32_t>& offsets, std::uint8_t* top_flags) {
   for (std::size_t l = offsets.size() - 1; l-- > 0;) {
     const std::uint32_t* level = levels + offsets[l];
     be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
       const std::uint32_t id = level[i];
-      if (id != core::kInvalid) tv.update(id, set_box);
+      if (id == core::kInvalid) return;
+      if (top_flags)
+        finish_top_node(tv, top_flags, id);
+      else
+        tv.update(id, true);
     });
   }
 }
@@ -31,7 +37,7 @@ void update_levels_bottom_up(B& be, const TreeView& tv, const std::uint32_t* lev
 template <class B, class Key>
 void bottom_bounds(B& be, BuildState<B, Key>& s) {
   const TreeView tv = tree_view(s);
-  update_levels_bottom_up(be, tv, s.bottom_levels.data(), s.bottom_level_offsets, true);
+  update_levels_bottom_up(be, tv, s.bottom_levels.data(), s.bottom_level_offsets, nullptr);
 
   // Step: what the top level reads of the clusters that emit_bottom did not finish on its
   // first level (there, task k is cluster k and its entry a node id).
@@ -78,24 +84,11 @@ void relist_top_levels(B& be, BuildState<B, Key>& s) {
 
 /// Top level: boxes and subtrees of the top nodes built level by level (a sampled task's bins
 /// do not cover all of its clusters, so the boxes come from the children), each node then
-/// rotated (top_rotate.hpp: the nodes of one level own disjoint subtrees), and the levels
-/// listed again.
+/// rotated, and the levels listed again.
 template <class B, class Key>
 void top_bounds(B& be, BuildState<B, Key>& s) {
   if (s.top_level_offsets.size() < 2) return;
-  const TreeView tv = tree_view(s);
-  std::uint8_t* flags = s.parallel.data();
-  const std::uint32_t* levels = s.top_levels.data();
-  const std::vector<std::uint32_t>& offsets = s.top_level_offsets;
-  for (std::size_t l = offsets.size() - 1; l-- > 0;) {
-    const std::uint32_t* level = levels + offsets[l];
-    be.for_each(offsets[l + 1] - offsets[l], [=] HLBVH_LAMBDA(std::uint32_t i) {
-      const std::uint32_t id = level[i];
-      if (id == core::kInvalid) return;
-      tv.update(id, true);
-      rotate_top_node(tv, flags, id);
-    });
-  }
+  update_levels_bottom_up(be, tree_view(s), s.top_levels.data(), s.top_level_offsets, s.parallel.data());
   relist_top_levels(be, s);
 }
 

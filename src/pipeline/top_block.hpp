@@ -151,13 +151,8 @@ class TopBlockBuilder {
       v_.link(slot, v_.external[v_.perm[begin]]);
     else
       build_small_top(v_, slot, begin, end);
-    // Deepest first, each node then rotated (top_rotate.hpp): one thread's nodes, whose flags
-    // are all the same.
-    while (depth > 0) {
-      const std::uint32_t id = chain[--depth];
-      v_.tree.update(id, true);
-      rotate_top_node(v_.tree, nullptr, id);
-    }
+    // Deepest first (top_rotate.hpp): one thread's nodes, whose flags are all the same.
+    while (depth > 0) finish_top_node(v_.tree, nullptr, chain[--depth]);
   }
 
   /// The binned SAH node over positions [begin, end) (at least two), its positions partitioned.

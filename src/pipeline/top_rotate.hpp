@@ -127,4 +127,11 @@ HLBVH_HD inline bool rotate_top_node(const TreeView& tv, std::uint8_t* flags, st
   return rotate_top_node_at(tv, flags, id);
 }
 
+/// A top node whose children are final made final itself: its box and record from them
+/// (TreeView::update), then its rotation.
+HLBVH_HD inline void finish_top_node(const TreeView& tv, std::uint8_t* flags, std::uint32_t id) {
+  tv.update(id, true);
+  rotate_top_node(tv, flags, id);
+}
+
 }  // namespace hlbvh::pipeline

@@ -55,10 +55,7 @@ class TopTreeBuilder {
     }
     TopBlockBuilder(v_, tmp_).build(t.slot, t.begin, t.end, t.cbounds);
     smaller.wait();
-    for (std::size_t i = path.size(); i-- > 0;) {
-      v_.tree.update(path[i], true);
-      rotate_top_node(v_.tree, parallel_, path[i]);  // its subtree is done (top_rotate.hpp)
-    }
+    for (std::size_t i = path.size(); i-- > 0;) finish_top_node(v_.tree, parallel_, path[i]);
   }
 
  private:
