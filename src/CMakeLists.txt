@@ -5,6 +5,7 @@ add_library(hlbvh
   options.cpp
   backend/cpu/cpu_build.cpp
   backend/cpu/clustering_avx.cpp
+  backend/cpu/morton_pdep.cpp
   reference/sweep_builder.cpp
   bvh/validate.cpp
   bvh/sah_cost.cpp

@@ -60,6 +60,35 @@ TEST(Morton, CodeOfABoxIsTheCodeOfItsCentroid) {
   EXPECT_EQ(core::morton_code_of_box<std::uint64_t>(at, flat), 0u);
 }
 
+#if HLBVH_PDEP_MORTON
+TEST(Morton, BitDepositCodesEqualTheTableCodes) {
+  // The bit-deposit loop runs wherever the CPU has BMI2 and PDEP is fast; its codes must be the
+  // table's (and so a device's) bit for bit, for boxes inside, on and past the frame (clamped),
+  // NaN centroids (cell 0) and a stretched frame. Checked wherever BMI2 exists, fast or not.
+  if (!(__builtin_cpu_init(), __builtin_cpu_supports("bmi2"))) GTEST_SKIP() << "this CPU has no BMI2";
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> coord(-3.0f, 5.0f), size(0.0f, 0.5f);
+  std::vector<core::Aabb> boxes(20001);
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    core::Aabb& b = boxes[i];
+    b.lo = {coord(rng), coord(rng), coord(rng)};
+    b.hi = {b.lo.x + size(rng), b.lo.y + size(rng), b.lo.z + size(rng)};
+    if (i % 7 == 0) b.hi = b.lo;
+    if (i % 1001 == 0) b.lo.y = b.hi.y = std::nanf("");
+  }
+  const int stretch[3] = {0, 2, 1};
+  for (const core::MortonFrame& frame :
+       {core::make_morton_frame({{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}}),
+        core::make_morton_frame({{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}}, {}, stretch)}) {
+    std::vector<std::uint64_t> codes(boxes.size(), ~0ull);
+    core::detail::morton63_pdep(boxes.data(), codes.data(), static_cast<std::uint32_t>(boxes.size() - 1), frame);
+    for (std::size_t i = 0; i + 1 < boxes.size(); ++i)
+      ASSERT_EQ(codes[i], (core::morton_code_of_box<std::uint64_t, false>(boxes[i], frame))) << i;
+    EXPECT_EQ(codes.back(), ~0ull) << "wrote past n";
+  }
+}
+#endif
+
 TEST(Morton, SizeClassesAreSetByTheCellAboveThem) {
   // 20 cluster bits, 2 of them the class: 18 position bits above, cells of 2^-6 of the
   // extent, so the classes are boxes of at least 4 cells, 2 to 4, 1 to 2, and smaller.

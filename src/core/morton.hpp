@@ -12,6 +12,9 @@
 #if HLBVH_SIMD_SWEEP && defined(__SSE2__)
 #include <emmintrin.h>
 #define HLBVH_SIMD_MORTON 1
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__CUDACC__)
+#define HLBVH_PDEP_MORTON 1  // BMI2 forms, where the CPU runs them fast: backend/cpu/morton_pdep.cpp
+#endif
 #endif
 
 namespace hlbvh::core {
@@ -177,9 +180,10 @@ HLBVH_HD inline std::uint64_t morton_code<std::uint64_t>(const Vec3& p, const Mo
 
 #if HLBVH_SIMD_MORTON
 namespace detail {
-/// The 63-bit code of the box's centroid, the centroid (SimdSweep's) and the three cells
-/// computed lane-wise: the same IEEE operations in the same order as centroid() and quantize().
-inline std::uint64_t simd_code63(const SimdSweep::Box& box, const MortonFrame& f) {
+/// The three 21-bit cells of the box's centroid in lanes 0-2, the centroid (SimdSweep's) and
+/// the cells computed lane-wise: the same IEEE operations in the same order as centroid() and
+/// quantize().
+inline __m128i simd_cells21(const SimdSweep::Box& box, const MortonFrame& f) {
   const __m128 c = SimdSweep::centroid_point(box).lo;
   // Lane 3 gets frame zeros, so it computes 0 whatever the box holds there.
   const __m128 half_lo = _mm_setr_ps(f.half_lo.x, f.half_lo.y, f.half_lo.z, 0.0f);
@@ -189,12 +193,27 @@ inline std::uint64_t simd_code63(const SimdSweep::Box& box, const MortonFrame& f
   // max(q, 0) is q > 0 ? q : 0 (NaN to 0) and min(c0, m) is c0 < m ? c0 : m, as in quantize().
   const __m128 c0 = _mm_max_ps(q, _mm_setzero_ps());
   const __m128 c1 = _mm_min_ps(c0, _mm_set1_ps(static_cast<float>((1u << 21) - 1u)));
-  const __m128i cell = _mm_cvttps_epi32(c1);
+  return _mm_cvttps_epi32(c1);
+}
+
+/// The 63-bit code of the box's centroid from simd_cells21.
+inline std::uint64_t simd_code63(const SimdSweep::Box& box, const MortonFrame& f) {
+  const __m128i cell = simd_cells21(box, f);
   const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
   const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
   const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
   return (spread_21(x) << 2) | (spread_21(y) << 1) | spread_21(z);
 }
+
+#if HLBVH_PDEP_MORTON
+/// Whether the CPU has BMI2 and runs its bit deposit in a few cycles (asked once): AMD's
+/// processors before Zen 3 (family 0x19) run PDEP in microcode, tens to hundreds of cycles.
+bool pdep_fast();
+/// codes[i] = morton_code_of_box<std::uint64_t, false>(boxes[i], f) for i < n, each axis's
+/// cell spread by one PDEP instead of two table lookups (backend/cpu/morton_pdep.cpp). Only
+/// where pdep_fast().
+void morton63_pdep(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n, const MortonFrame& f);
+#endif
 
 /// The box's largest half extent, hi/2 - lo/2 as half_extent() computes it, over lanes 0-2
 /// (lane 3 mixes two coordinates of the box and is left out).

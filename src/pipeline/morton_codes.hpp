@@ -3,6 +3,8 @@
 // primitives are long (Options::fit_cells, core/cell_stretch.hpp).
 #pragma once
 
+#include <type_traits>
+
 #include "core/cell_stretch.hpp"
 #include "core/morton.hpp"
 #include "pipeline/build_state.hpp"
@@ -32,6 +34,9 @@ void fit_cell_stretch(B& be, const core::Aabb* bx, std::uint32_t n, int stretch[
   core::cell_stretch(sum, stretch);
 }
 
+/// Primitives per call of the host's bit-deposit loop.
+inline constexpr std::uint32_t kPdepChunk = 2048;
+
 template <class B, class Key>
 void compute_morton_codes(B& be, BuildState<B, Key>& s) {
   s.codes = be.template alloc<Key>(s.n);
@@ -42,6 +47,19 @@ void compute_morton_codes(B& be, BuildState<B, Key>& s) {
       s.centroid_bounds, core::make_size_field(s.params.morton_bits, s.params.cluster_bits, s.params.size_bits),
       s.cell_stretch);
   Key* codes = s.codes.data();
+#if HLBVH_PDEP_MORTON
+  // The host's plain 63-bit codes by bit deposit where the CPU runs it fast: the same codes.
+  if constexpr (std::is_same_v<typename B::Sweep, core::SimdSweep> && std::is_same_v<Key, std::uint64_t>) {
+    if (frame.size.bits == 0 && core::detail::pdep_fast()) {
+      constexpr std::uint32_t K = kPdepChunk;
+      const std::uint32_t n = s.n;
+      be.for_each((n + K - 1) / K, [=](std::uint32_t c) {
+        core::detail::morton63_pdep(bx + c * K, codes + c * K, n - c * K < K ? n - c * K : K, frame);
+      }, 1);
+      return;
+    }
+  }
+#endif
   // Two loops rather than a test per code: plain codes (the default) pay nothing for the field.
   if (frame.size.bits == 0)
     be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t i) { codes[i] = core::morton_code_of_box<Key, false>(bx[i], frame); });

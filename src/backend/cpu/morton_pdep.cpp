@@ -1,0 +1,55 @@
+// The Morton stage's 63-bit codes with BMI2, where the CPU runs it fast: each axis's 21-bit cell
+// spread to every third bit by one bit deposit (PDEP) instead of two lookups in the 16 KB
+// spread table and their shifts and ors (core/morton.hpp). The cells come from the same SSE
+// arithmetic (detail::simd_cells21), and PDEP into the mask of every third bit is exactly
+// spread_bits_21, so the codes are the table's bit for bit (tests/test_morton.cpp compares
+// them). Only this loop is compiled for BMI2 (a target attribute, not a flag on the file), and
+// it runs only after the check below.
+#include "core/morton.hpp"
+
+#if HLBVH_PDEP_MORTON
+#include <cpuid.h>
+#include <immintrin.h>
+
+#include <cstdint>
+
+namespace hlbvh::core::detail {
+
+namespace {
+
+/// AMD processors before family 0x19 (Zen 3) decode PDEP to microcode whose time grows with
+/// the mask's set bits (dozens to hundreds of cycles: far slower than the table).
+bool slow_pdep_vendor() {
+  unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+  if (!__get_cpuid(0, &eax, &ebx, &ecx, &edx)) return true;
+  const bool amd = ebx == 0x68747541u && edx == 0x69746e65u && ecx == 0x444d4163u;  // "AuthenticAMD"
+  if (!amd) return false;
+  if (!__get_cpuid(1, &eax, &ebx, &ecx, &edx)) return true;
+  const unsigned base = (eax >> 8) & 0xfu;
+  const unsigned family = base == 0xfu ? base + ((eax >> 20) & 0xffu) : base;
+  return family < 0x19u;
+}
+
+}  // namespace
+
+bool pdep_fast() {
+  // __builtin_cpu_init first: a build may run from a static constructor, before libgcc's own.
+  static const bool fast = (__builtin_cpu_init(), __builtin_cpu_supports("bmi2") != 0) && !slow_pdep_vendor();
+  return fast;
+}
+
+__attribute__((target("bmi2"))) void morton63_pdep(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n,
+                                                   const MortonFrame& f) {
+  constexpr std::uint64_t kEveryThird = 0x1249249249249249ull;  // bits 0, 3, ..., 60
+  const MortonFrame frame = f;  // a local: the code stores could alias the caller's frame
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const __m128i cell = simd_cells21(SimdSweep::load(boxes[i]), frame);
+    const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
+    const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
+    const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
+    codes[i] = _pdep_u64(x, kEveryThird << 2) | _pdep_u64(y, kEveryThird << 1) | _pdep_u64(z, kEveryThird);
+  }
+}
+
+}  // namespace hlbvh::core::detail
+#endif
