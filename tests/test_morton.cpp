@@ -64,7 +64,8 @@ TEST(Morton, CodeOfABoxIsTheCodeOfItsCentroid) {
 TEST(Morton, BitDepositCodesEqualTheTableCodes) {
   // The bit-deposit loop runs wherever the CPU has BMI2 and PDEP is fast; its codes must be the
   // table's (and so a device's) bit for bit, for boxes inside, on and past the frame (clamped),
-  // NaN centroids (cell 0) and a stretched frame. Checked wherever BMI2 exists, fast or not.
+  // NaN centroids (cell 0), a stretched frame and size classes. Checked wherever BMI2 exists,
+  // fast or not.
   if (!(__builtin_cpu_init(), __builtin_cpu_supports("bmi2"))) GTEST_SKIP() << "this CPU has no BMI2";
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> coord(-3.0f, 5.0f), size(0.0f, 0.5f);
@@ -77,13 +78,14 @@ TEST(Morton, BitDepositCodesEqualTheTableCodes) {
     if (i % 1001 == 0) b.lo.y = b.hi.y = std::nanf("");
   }
   const int stretch[3] = {0, 2, 1};
+  const core::Aabb bounds{{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}};
   for (const core::MortonFrame& frame :
-       {core::make_morton_frame({{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}}),
-        core::make_morton_frame({{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}}, {}, stretch)}) {
+       {core::make_morton_frame(bounds), core::make_morton_frame(bounds, {}, stretch),
+        core::make_morton_frame(bounds, core::make_size_field(63, 15, 2), stretch)}) {
     std::vector<std::uint64_t> codes(boxes.size(), ~0ull);
     core::detail::morton63_pdep(boxes.data(), codes.data(), static_cast<std::uint32_t>(boxes.size() - 1), frame);
     for (std::size_t i = 0; i + 1 < boxes.size(); ++i)
-      ASSERT_EQ(codes[i], (core::morton_code_of_box<std::uint64_t, false>(boxes[i], frame))) << i;
+      ASSERT_EQ(codes[i], core::morton_code_of_box<std::uint64_t>(boxes[i], frame)) << i;
     EXPECT_EQ(codes.back(), ~0ull) << "wrote past n";
   }
 }

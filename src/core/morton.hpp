@@ -209,9 +209,9 @@ inline std::uint64_t simd_code63(const SimdSweep::Box& box, const MortonFrame& f
 /// Whether the CPU has BMI2 and runs its bit deposit in a few cycles (asked once): AMD's
 /// processors before Zen 3 (family 0x19) run PDEP in microcode, tens to hundreds of cycles.
 bool pdep_fast();
-/// codes[i] = morton_code_of_box<std::uint64_t, false>(boxes[i], f) for i < n, each axis's
-/// cell spread by one PDEP instead of two table lookups (backend/cpu/morton_pdep.cpp). Only
-/// where pdep_fast().
+/// codes[i] = morton_code_of_box<std::uint64_t>(boxes[i], f) for i < n (with the size class
+/// when f has a size field), each axis's cell spread by one PDEP instead of two table lookups
+/// (backend/cpu/morton_pdep.cpp). Only where the CPU has BMI2.
 void morton63_pdep(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n, const MortonFrame& f);
 #endif
 

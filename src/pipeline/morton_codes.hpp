@@ -48,9 +48,9 @@ void compute_morton_codes(B& be, BuildState<B, Key>& s) {
       s.cell_stretch);
   Key* codes = s.codes.data();
 #if HLBVH_PDEP_MORTON
-  // The host's plain 63-bit codes by bit deposit where the CPU runs it fast: the same codes.
+  // The host's 63-bit codes by bit deposit where the CPU runs it fast: the same codes.
   if constexpr (std::is_same_v<typename B::Sweep, core::SimdSweep> && std::is_same_v<Key, std::uint64_t>) {
-    if (frame.size.bits == 0 && core::detail::pdep_fast()) {
+    if (core::detail::pdep_fast()) {
       constexpr std::uint32_t K = kPdepChunk;
       const std::uint32_t n = s.n;
       be.for_each((n + K - 1) / K, [=](std::uint32_t c) {

@@ -38,17 +38,34 @@ bool pdep_fast() {
   return fast;
 }
 
-__attribute__((target("bmi2"))) void morton63_pdep(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n,
-                                                   const MortonFrame& f) {
+namespace {
+
+/// The loop, with the size class (kSized) or without; `frame` is a local copy, since the code
+/// stores could alias the caller's.
+template <bool kSized>
+__attribute__((target("bmi2"))) inline void pdep_loop(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n,
+                                                      const MortonFrame frame) {
   constexpr std::uint64_t kEveryThird = 0x1249249249249249ull;  // bits 0, 3, ..., 60
-  const MortonFrame frame = f;  // a local: the code stores could alias the caller's frame
   for (std::uint32_t i = 0; i < n; ++i) {
-    const __m128i cell = simd_cells21(SimdSweep::load(boxes[i]), frame);
+    const SimdSweep::Box box = SimdSweep::load(boxes[i]);
+    const __m128i cell = simd_cells21(box, frame);
     const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
     const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
     const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
-    codes[i] = _pdep_u64(x, kEveryThird << 2) | _pdep_u64(y, kEveryThird << 1) | _pdep_u64(z, kEveryThird);
+    const std::uint64_t code =
+        _pdep_u64(x, kEveryThird << 2) | _pdep_u64(y, kEveryThird << 1) | _pdep_u64(z, kEveryThird);
+    codes[i] = kSized ? insert_size_class(code, size_class(simd_half_max(box), frame), frame.size) : code;
   }
+}
+
+}  // namespace
+
+__attribute__((target("bmi2"))) void morton63_pdep(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n,
+                                                   const MortonFrame& f) {
+  if (f.size.bits == 0)
+    pdep_loop<false>(boxes, codes, n, f);
+  else
+    pdep_loop<true>(boxes, codes, n, f);
 }
 
 }  // namespace hlbvh::core::detail
