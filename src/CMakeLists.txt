@@ -6,6 +6,7 @@ add_library(hlbvh
   backend/cpu/cpu_build.cpp
   backend/cpu/clustering_avx.cpp
   backend/cpu/morton_pdep.cpp
+  backend/cpu/prepare_avx.cpp
   reference/sweep_builder.cpp
   bvh/validate.cpp
   bvh/sah_cost.cpp

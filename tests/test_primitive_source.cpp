@@ -1,7 +1,7 @@
 // Primitive boxes: the host computes a triangle's box in SSE registers; it must give the scalar
 // result bit for bit (zeros as +0) and flag every non-finite vertex. The prepare pass's summary of
 // a range (bounds, centroid bounds, valid count, first bad index) must not depend on the form
-// that computed it.
+// that computed it (scalar, SSE, or the SSE loop compiled for AVX).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -122,6 +122,23 @@ TEST(PrimitiveSource, PrepareSummariesAgreeAcrossFormsWithBadTrianglesAnywhereIn
           expect_same_box(core::DefaultSweep::aabb(fast.box), core::ScalarSweep::aabb(plain.box), "bounds", b);
           expect_same_box(core::DefaultSweep::aabb(fast.cbox), core::ScalarSweep::aabb(plain.cbox), "centroid bounds", b);
         }
+#if HLBVH_AVX_PREPARE
+        // summarize() took the AVX loop where the CPU has it: the SSE loop must agree as well.
+        std::vector<core::Aabb> sse_boxes(src.count);
+        pipeline::PrepareSummary<core::SimdSweep::Box> sse{core::SimdSweep::empty(), core::SimdSweep::empty(), 0u,
+                                                           core::kInvalid};
+        pipeline::summarize_triangles_any(src, b, e, sse_boxes.data(), sse, prefetch);
+        EXPECT_EQ(sse.valid, plain.valid) << "chunk at " << b;
+        EXPECT_EQ(sse.first_bad, plain.first_bad) << "chunk at " << b;
+        if (plain.valid > 0) {
+          expect_same_box(core::SimdSweep::aabb(sse.box), core::ScalarSweep::aabb(plain.box), "SSE bounds", b);
+          expect_same_box(core::SimdSweep::aabb(sse.cbox), core::ScalarSweep::aabb(plain.cbox), "SSE centroid bounds", b);
+        }
+        for (std::uint32_t t = b; t < e; ++t) {
+          core::Aabb box;
+          if (t < plain.first_bad && src.box(t, box)) expect_same_box(sse_boxes[t], plain_boxes[t], "SSE box", t);
+        }
+#endif
         if (plain.valid < e - b && plain.first_bad == core::kInvalid) ++non_finite_chunks;
         for (std::uint32_t t = b; t < e; ++t) {
           core::Aabb box;

@@ -112,6 +112,27 @@ inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std:
   r.valid += i - b;
   summarize_range<Sweep>(src, i, e, boxes, r);
 }
+
+/// The host's triangle loop for the source: vertices prefetched when `scattered`.
+inline void summarize_triangles_any(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
+                                    PrepareSummary<core::SimdSweep::Box>& r, bool scattered) {
+  if (!src.indices)
+    summarize_triangles<false, 0>(src, b, e, boxes, r);
+  else if (scattered)
+    summarize_triangles<true, kVertexPrefetchAhead>(src, b, e, boxes, r);
+  else
+    summarize_triangles<true, 0>(src, b, e, boxes, r);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__CUDACC__)
+#define HLBVH_AVX_PREPARE 1
+/// summarize_triangles_any compiled for AVX (backend/cpu/prepare_avx.cpp): the same SSE
+/// operations in their three-operand VEX forms, which spare the register copies of the
+/// two-operand ones. Only where the CPU has AVX (prepare_avx_available).
+void summarize_triangles_avx(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
+                             PrepareSummary<core::SimdSweep::Box>& r, bool scattered);
+bool prepare_avx_available();
+#endif
 #endif
 
 /// Adds primitives [b, e) to `r`: the host's triangle loop where it applies, prefetching
@@ -121,12 +142,13 @@ HLBVH_HD inline void summarize(const Src& src, std::uint32_t b, std::uint32_t e,
                                PrepareSummary<typename Sweep::Box>& r, bool scattered) {
 #if HLBVH_SIMD_SWEEP
   if constexpr (std::is_same_v<Sweep, core::SimdSweep> && std::is_same_v<Src, TriangleSource>) {
-    if (!src.indices)
-      summarize_triangles<false, 0>(src, b, e, boxes, r);
-    else if (scattered)
-      summarize_triangles<true, kVertexPrefetchAhead>(src, b, e, boxes, r);
-    else
-      summarize_triangles<true, 0>(src, b, e, boxes, r);
+#if HLBVH_AVX_PREPARE
+    if (prepare_avx_available()) {
+      summarize_triangles_avx(src, b, e, boxes, r, scattered);
+      return;
+    }
+#endif
+    summarize_triangles_any(src, b, e, boxes, r, scattered);
     return;
   }
 #endif
