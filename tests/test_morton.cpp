@@ -81,7 +81,9 @@ TEST(Morton, BitDepositCodesEqualTheTableCodes) {
   const core::Aabb bounds{{-1.0f, 0.5f, -2.0f}, {4.0f, 2.0f, 3.0f}};
   for (const core::MortonFrame& frame :
        {core::make_morton_frame(bounds), core::make_morton_frame(bounds, {}, stretch),
-        core::make_morton_frame(bounds, core::make_size_field(63, 15, 2), stretch)}) {
+        core::make_morton_frame(bounds, core::make_size_field(63, 20, 1)),
+        core::make_morton_frame(bounds, core::make_size_field(63, 15, 2), stretch),
+        core::make_morton_frame(bounds, core::make_size_field(63, 18, 3))}) {
     std::vector<std::uint64_t> codes(boxes.size(), ~0ull);
     core::detail::morton63_pdep(boxes.data(), codes.data(), static_cast<std::uint32_t>(boxes.size() - 1), frame);
     for (std::size_t i = 0; i + 1 < boxes.size(); ++i)

@@ -40,21 +40,42 @@ bool pdep_fast() {
 
 namespace {
 
+constexpr std::uint64_t kEveryThird = 0x1249249249249249ull;  // bits 0, 3, ..., 60: z's; y's << 1, x's << 2
+
+/// Where an axis's cell bits go in the code, and how many of its lowest bits the code drops.
+struct AxisDeposit {
+  std::uint64_t mask;
+  int dropped;
+};
+
+/// The axis whose plain code bits are `mask`, in codes with the size field s (SizeField): the
+/// bits above the field stay, the ones below move down by s.bits, the lowest s.bits of the
+/// code are dropped (insert_size_class). The move keeps the bits' order, so depositing the
+/// cell less its dropped bits into the moved mask puts every bit where the insert would.
+inline AxisDeposit sized_deposit(std::uint64_t mask, const SizeField& s) {
+  if (s.bits == 0) return {mask, 0};
+  const std::uint64_t dropped = mask & ((std::uint64_t{1} << s.bits) - 1);
+  return {(mask & s.keep) | ((mask >> s.bits) & s.below), __builtin_popcountll(dropped)};
+}
+
 /// The loop, with the size class (kSized) or without; `frame` is a local copy, since the code
 /// stores could alias the caller's.
 template <bool kSized>
 __attribute__((target("bmi2"))) inline void pdep_loop(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n,
                                                       const MortonFrame frame) {
-  constexpr std::uint64_t kEveryThird = 0x1249249249249249ull;  // bits 0, 3, ..., 60
+  const SizeField field = kSized ? frame.size : SizeField{};  // plain: constant masks, no shifts
+  const AxisDeposit dx = sized_deposit(kEveryThird << 2, field), dy = sized_deposit(kEveryThird << 1, field),
+                    dz = sized_deposit(kEveryThird, field);
   for (std::uint32_t i = 0; i < n; ++i) {
     const SimdSweep::Box box = SimdSweep::load(boxes[i]);
     const __m128i cell = simd_cells21(box, frame);
     const auto x = static_cast<std::uint32_t>(_mm_cvtsi128_si32(cell));
     const auto y = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(1, 1, 1, 1))));
     const auto z = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi32(cell, _MM_SHUFFLE(2, 2, 2, 2))));
-    const std::uint64_t code =
-        _pdep_u64(x, kEveryThird << 2) | _pdep_u64(y, kEveryThird << 1) | _pdep_u64(z, kEveryThird);
-    codes[i] = kSized ? insert_size_class(code, size_class(simd_half_max(box), frame), frame.size) : code;
+    std::uint64_t code = _pdep_u64(x >> dx.dropped, dx.mask) | _pdep_u64(y >> dy.dropped, dy.mask) |
+                         _pdep_u64(z >> dz.dropped, dz.mask);
+    if constexpr (kSized) code |= std::uint64_t{size_class(simd_half_max(box), frame)} << frame.size.shift;
+    codes[i] = code;
   }
 }
 
