@@ -66,7 +66,7 @@ TEST(Morton, BitDepositCodesEqualTheTableCodes) {
   // table's (and so a device's) bit for bit, for boxes inside, on and past the frame (clamped),
   // NaN centroids (cell 0), a stretched frame and size classes. Checked wherever BMI2 exists,
   // fast or not.
-  if (!(__builtin_cpu_init(), __builtin_cpu_supports("bmi2"))) GTEST_SKIP() << "this CPU has no BMI2";
+  if (!core::cpu_has_bmi2()) GTEST_SKIP() << "this CPU has no BMI2";
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> coord(-3.0f, 5.0f), size(0.0f, 0.5f);
   std::vector<core::Aabb> boxes(20001);

@@ -7,12 +7,13 @@
 
 #include "core/aabb.hpp"
 #include "core/bits.hpp"
+#include "core/cpu_features.hpp"
 #include "core/sweep_box.hpp"
 
 #if HLBVH_SIMD_SWEEP && defined(__SSE2__)
 #include <emmintrin.h>
 #define HLBVH_SIMD_MORTON 1
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__CUDACC__)
+#if HLBVH_CPU_FEATURES
 #define HLBVH_PDEP_MORTON 1  // BMI2 forms, where the CPU runs them fast: backend/cpu/morton_pdep.cpp
 #endif
 #endif

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "core/cpu_features.hpp"
 #include "core/prefetch.hpp"
 #include "core/refs.hpp"
 #include "core/sweep_box.hpp"
@@ -124,14 +125,13 @@ inline void summarize_triangles_any(const TriangleSource& src, std::uint32_t b, 
     summarize_triangles<true, 0>(src, b, e, boxes, r);
 }
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__CUDACC__)
+#if HLBVH_CPU_FEATURES
 #define HLBVH_AVX_PREPARE 1
 /// summarize_triangles_any compiled for AVX (backend/cpu/prepare_avx.cpp): the same SSE
 /// operations in their three-operand VEX forms, which spare the register copies of the
-/// two-operand ones. Only where the CPU has AVX (prepare_avx_available).
+/// two-operand ones. Only where the CPU has AVX (core::cpu_has_avx).
 void summarize_triangles_avx(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
                              PrepareSummary<core::SimdSweep::Box>& r, bool scattered);
-bool prepare_avx_available();
 #endif
 #endif
 
@@ -143,7 +143,7 @@ HLBVH_HD inline void summarize(const Src& src, std::uint32_t b, std::uint32_t e,
 #if HLBVH_SIMD_SWEEP
   if constexpr (std::is_same_v<Sweep, core::SimdSweep> && std::is_same_v<Src, TriangleSource>) {
 #if HLBVH_AVX_PREPARE
-    if (prepare_avx_available()) {
+    if (core::cpu_has_avx()) {
       summarize_triangles_avx(src, b, e, boxes, r, scattered);
       return;
     }

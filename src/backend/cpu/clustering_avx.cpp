@@ -13,16 +13,14 @@
 #if HLBVH_AVX_CLUSTERING
 #include <immintrin.h>
 
+#include "core/cpu_features.hpp"
+
 #include <cfloat>
 #include <cstdint>
 
 namespace hlbvh::pipeline::simd_clustering {
 
-bool wide_available() {
-  // __builtin_cpu_init first: a build may run from a static constructor, before libgcc's own.
-  static const bool avx = (__builtin_cpu_init(), __builtin_cpu_supports("avx") != 0);
-  return avx;
-}
+bool wide_available() { return core::cpu_has_avx(); }
 
 namespace {
 

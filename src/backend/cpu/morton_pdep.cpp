@@ -13,6 +13,8 @@
 
 #include <cstdint>
 
+#include "core/cpu_features.hpp"
+
 namespace hlbvh::core::detail {
 
 namespace {
@@ -33,8 +35,7 @@ bool slow_pdep_vendor() {
 }  // namespace
 
 bool pdep_fast() {
-  // __builtin_cpu_init first: a build may run from a static constructor, before libgcc's own.
-  static const bool fast = (__builtin_cpu_init(), __builtin_cpu_supports("bmi2") != 0) && !slow_pdep_vendor();
+  static const bool fast = cpu_has_bmi2() && !slow_pdep_vendor();
   return fast;
 }
 
