@@ -8,6 +8,7 @@ target_link_libraries(hlbvh_tests PRIVATE hlbvh hlbvh_io GTest::gtest_main)
 target_compile_options(hlbvh_tests PRIVATE -ffp-contract=off)
 target_compile_definitions(hlbvh_tests PRIVATE
   HLBVH_SCENE_DIR="${PROJECT_SOURCE_DIR}/scenes"
+  HLBVH_SOURCE_DIR="${PROJECT_SOURCE_DIR}/src"
   $<$<TARGET_EXISTS:hlbvh_cli>:HLBVH_CLI_PATH="$<TARGET_FILE:hlbvh_cli>">)
 if(TARGET hlbvh_cli)
   add_dependencies(hlbvh_tests hlbvh_cli)
@@ -22,6 +23,13 @@ endif()
 if(HLBVH_HAVE_CUDA)
   target_compile_definitions(hlbvh_tests PRIVATE HLBVH_TESTS_CUDA=1)
   target_link_libraries(hlbvh_tests PRIVATE CUDA::cudart_static)
+endif()
+
+# The CUDA objects launch no kernel through nvcc's empty stub (tests/cuda_launch_stubs.sh): a
+# check of the compiled code, which CI has even without a GPU.
+if(HLBVH_HAVE_CUDA AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_test(NAME CudaObjects.NoEmptyKernelLaunches
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cuda_launch_stubs.sh "$<TARGET_OBJECTS:hlbvh_cuda>")
 endif()
 
 include(GoogleTest)

@@ -17,10 +17,11 @@ void sort_primitives(B& be, BuildState<B, Key>& s) {
   core::Aabb* out = s.sorted_boxes.data();
   const std::uint32_t n = s.n;
   be.for_each(s.n, [=] HLBVH_LAMBDA(std::uint32_t k) {
-#if !defined(__CUDA_ARCH__)
-    // The boxes are in input order, so these reads jump: on the host, start one 32 items ahead.
+    // The boxes are in input order, so these reads jump: on the host, start one 32 items ahead
+    // (core::prefetch does nothing on a device). Not under `#if !__CUDA_ARCH__`: a device
+    // lambda must capture the same variables in nvcc's host and device passes, and `n` used on
+    // the host side only gave the host a lambda type with no kernel, so its launch was empty.
     if (k + 32 < n) core::prefetch(bx + ids[k + 32]);
-#endif
     out[k] = bx[ids[k]];
   });
   s.boxes.reset();

@@ -30,12 +30,20 @@ namespace hlbvh::cuda {
 // ---------------------------------------------------------------------------------------------
 // Errors
 
-/// Throws hlbvh::Error naming the failed call, unless `e` is cudaSuccess. Clears the error so a
-/// non-sticky failure does not resurface in a later unrelated check.
+/// Throws hlbvh::Error for `e`, or hlbvh::OutOfMemory when the device ran out of memory (an
+/// allocation, or a launch that could not reserve its threads' local memory).
+[[noreturn]] inline void throw_cuda_error(cudaError_t e, const std::string& what) {
+  const std::string text = what + ": " + cudaGetErrorName(e) + ": " + cudaGetErrorString(e);
+  if (e == cudaErrorMemoryAllocation) throw OutOfMemory("out of device memory: " + text);
+  throw Error(text);
+}
+
+/// Throws (throw_cuda_error) naming the failed call, unless `e` is cudaSuccess. Clears the
+/// error so a non-sticky failure does not resurface in a later unrelated check.
 inline void check(cudaError_t e, const char* call) {
   if (e == cudaSuccess) return;
   (void)cudaGetLastError();
-  throw Error(std::string("CUDA error in ") + call + ": " + cudaGetErrorName(e) + ": " + cudaGetErrorString(e));
+  throw_cuda_error(e, std::string("CUDA error in ") + call);
 }
 
 #define HLBVH_CUDA_CHECK(call) ::hlbvh::cuda::check((call), #call)
@@ -43,9 +51,7 @@ inline void check(cudaError_t e, const char* call) {
 /// After a kernel launch: a launch failure (bad configuration, too many resources) names the kernel.
 inline void check_launch(const char* kernel) {
   const cudaError_t e = cudaGetLastError();
-  if (e != cudaSuccess)
-    throw Error(std::string("CUDA error launching ") + kernel + ": " + cudaGetErrorName(e) + ": " +
-                cudaGetErrorString(e));
+  if (e != cudaSuccess) throw_cuda_error(e, std::string("CUDA error launching ") + kernel);
 }
 
 // ---------------------------------------------------------------------------------------------
