@@ -86,9 +86,19 @@ class DefaultResource final : public MemoryResource {
   }
 
   void deallocate(void* p, std::size_t, void* stream) noexcept override {
+    // The device the block came from, not the current one: a caller may have switched devices
+    // before an owner of device memory (a DeviceBvh) dies.
     int device = 0;
     bool pooled = true;
-    if (cudaGetDevice(&device) == cudaSuccess) {
+    cudaPointerAttributes attr{};
+    bool known = cudaPointerGetAttributes(&attr, p) == cudaSuccess && attr.type == cudaMemoryTypeDevice;
+    if (known) {
+      device = attr.device;
+    } else {
+      (void)cudaGetLastError();
+      known = cudaGetDevice(&device) == cudaSuccess;
+    }
+    if (known) {
       std::lock_guard<std::mutex> lock(mutex_);
       pooled = device < static_cast<int>(devices_.size()) && devices_[device].pool != nullptr;
     }
