@@ -14,6 +14,7 @@
 #include "pipeline/bottom_merge.hpp"
 #include "support/reference_ploc.hpp"
 #include "support/scenes.hpp"
+#include "support/shipped_scene.hpp"
 
 namespace hlbvh {
 namespace {
@@ -136,7 +137,7 @@ TEST(BottomMerge, EqualBoxesStillEndInOneTree) {
 }
 
 TEST(BottomMerge, LowersTheBunnysSahAndKeepsTheTreeValid) {
-  const Mesh bunny = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  const Mesh bunny = load_mesh(hlbvh::test::shipped_scene("bunny.ply"));
   Options merged;
   merged.bottom_merge_size = 32;
   const Bvh plain = build(bunny.view());

@@ -9,6 +9,7 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
+#include "support/shipped_scene.hpp"
 
 namespace {
 
@@ -31,7 +32,7 @@ std::string slurp(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-const std::string kBunny = HLBVH_SCENE_DIR "/bunny.ply";
+const std::string kBunny = hlbvh::test::shipped_scene("bunny.ply");
 
 class Cli : public ::testing::Test {
  protected:

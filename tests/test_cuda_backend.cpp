@@ -21,6 +21,7 @@
 #include "pipeline/build_params.hpp"
 #include "pipeline/run_pipeline.hpp"
 #include "support/scenes.hpp"
+#include "support/shipped_scene.hpp"
 
 #if HLBVH_TESTS_CUDA
 #include <cuda_runtime.h>
@@ -153,7 +154,7 @@ const std::vector<test::Scene>& property_scenes() {
 }
 
 const Mesh& bunny() {
-  static const Mesh mesh = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  static const Mesh mesh = load_mesh(hlbvh::test::shipped_scene("bunny.ply"));
   return mesh;
 }
 

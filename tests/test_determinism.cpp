@@ -6,6 +6,7 @@
 #include "hlbvh/hlbvh.hpp"
 #include "hlbvh/mesh_io.hpp"
 #include "support/scenes.hpp"
+#include "support/shipped_scene.hpp"
 
 namespace hlbvh {
 namespace {
@@ -29,7 +30,7 @@ void expect_deterministic(const TriangleMeshView& mesh, Options o, const std::st
 }
 
 TEST(Determinism, BunnyIsByteIdenticalAcrossThreadCounts) {
-  const Mesh bunny = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  const Mesh bunny = load_mesh(hlbvh::test::shipped_scene("bunny.ply"));
   expect_deterministic(bunny.view(), Options{}, "bunny 30-bit");
   Options o;
   o.morton_bits = 63;

@@ -12,6 +12,7 @@
 
 #include "hlbvh/errors.hpp"
 #include "hlbvh/mesh_io.hpp"
+#include "support/shipped_scene.hpp"
 
 namespace {
 
@@ -75,7 +76,7 @@ std::string invalid_input_message(F&& f) {
 bool one_line(const std::string& s) { return s.find('\n') == std::string::npos && !s.empty(); }
 
 TEST_F(MeshLoader, ShippedBunny) {
-  const hlbvh::Mesh m = hlbvh::load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  const hlbvh::Mesh m = hlbvh::load_mesh(hlbvh::test::shipped_scene("bunny.ply"));
   EXPECT_EQ(m.num_triangles(), 69666u);
   EXPECT_EQ(m.num_vertices(), 34835u);
   expect_indices_in_range(m);

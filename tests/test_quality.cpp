@@ -4,12 +4,13 @@
 #include "hlbvh/hlbvh.hpp"
 #include "hlbvh/mesh_io.hpp"
 #include "support/scenes.hpp"
+#include "support/shipped_scene.hpp"
 
 namespace hlbvh {
 namespace {
 
 TEST(Quality, BunnySahWithinTwentyPercentOfSweep) {
-  const Mesh bunny = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  const Mesh bunny = load_mesh(hlbvh::test::shipped_scene("bunny.ply"));
   const double ours = sah_cost(build(bunny.view()));
   const double sweep = sah_cost(build_sweep(bunny.view()));
   EXPECT_LE(ours, 1.20 * sweep) << "hlbvh " << ours << " sweep " << sweep;

@@ -15,6 +15,7 @@
 #include "hlbvh/query.hpp"
 #include "support/query_brute.hpp"
 #include "support/scenes.hpp"
+#include "support/shipped_scene.hpp"
 
 #if HLBVH_HAVE_RENDER
 #include "font.hpp"
@@ -142,7 +143,7 @@ TEST(Render, CliWritesAPng) {
 #else
   namespace fs = std::filesystem;
   const fs::path out = fs::temp_directory_path() / ("hlbvh_render_" + std::to_string(::getpid()) + ".png");
-  const std::string cmd = std::string("'") + HLBVH_CLI_PATH + "' render '" + HLBVH_SCENE_DIR + "/bunny.ply' --out '" +
+  const std::string cmd = std::string("'") + HLBVH_CLI_PATH + "' render '" + hlbvh::test::shipped_scene("bunny.ply") + "' --out '" +
                           out.string() + "' --width 64 --height 48 --view both >/dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(out, std::ios::binary);
@@ -152,8 +153,8 @@ TEST(Render, CliWritesAPng) {
   EXPECT_GT(fs::file_size(out), 200u);
   fs::remove(out);
   // A bad option is a usage error.
-  const std::string bad = std::string("'") + HLBVH_CLI_PATH + "' render '" + HLBVH_SCENE_DIR +
-                          "/bunny.ply' --out /dev/null --eye 1,2 2>/dev/null";
+  const std::string bad = std::string("'") + HLBVH_CLI_PATH + "' render '" + hlbvh::test::shipped_scene("bunny.ply") +
+                          "' --out /dev/null --eye 1,2 2>/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
 #endif
 }

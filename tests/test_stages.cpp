@@ -18,6 +18,7 @@
 #include "pipeline/run_pipeline.hpp"
 #include "support/reference_ploc.hpp"
 #include "support/scenes.hpp"
+#include "support/shipped_scene.hpp"
 
 namespace hlbvh {
 namespace {
@@ -199,7 +200,7 @@ TEST(Stages, CellsStretchAlongAxesWherePrimitivesAreLong) {
   EXPECT_EQ(calm_fitted.stats.cell_stretch[1], 0);
   EXPECT_TRUE(same(calm_fitted, build_with(calm, false)));
 
-  const Mesh bunny = load_mesh(HLBVH_SCENE_DIR "/bunny.ply");
+  const Mesh bunny = load_mesh(hlbvh::test::shipped_scene("bunny.ply"));
   Options o;
   const Bvh bunny_fitted = build(bunny.view(), o);
   o.fit_cells = false;
