@@ -35,8 +35,8 @@ bool slow_pdep_vendor() {
 }  // namespace
 
 bool pdep_fast() {
-  static const bool fast = cpu_has_bmi2() && !slow_pdep_vendor();
-  return fast;
+  static const bool fast_vendor = !slow_pdep_vendor();
+  return fast_vendor && cpu_has_bmi2();
 }
 
 namespace {
