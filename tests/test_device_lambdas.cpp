@@ -38,15 +38,12 @@ std::vector<int> conditions_in_lambdas(const std::string& text) {
       if (text[end] == '{') ++depth;
       if (text[end] == '}' && --depth == 0) break;
     }
-    for (std::size_t p = text.find("\n#", open); p != std::string::npos && p < end; p = text.find("\n#", p + 1))
-      lines.push_back(line_of(text, p + 1));
-    // Indented directives too.
+    // Every line of the body whose first character past the indentation is '#'.
     std::istringstream body(text.substr(open, end - open));
     std::string l;
-    int n = line_of(text, open);
-    for (; std::getline(body, l); ++n) {
+    for (int n = line_of(text, open); std::getline(body, l); ++n) {
       const std::size_t first = l.find_first_not_of(" \t");
-      if (first != std::string::npos && first > 0 && l[first] == '#') lines.push_back(n);
+      if (first != std::string::npos && l[first] == '#') lines.push_back(n);
     }
   }
   return lines;

@@ -192,7 +192,7 @@ TEST(TopSmall, WidePassEqualsTheSsePassBitForBit) {
 #if !HLBVH_AVX_CLUSTERING
   GTEST_SKIP() << "no AVX form of the pass on this host or compiler";
 #else
-  if (!pipeline::simd_clustering::wide_available()) GTEST_SKIP() << "this CPU has no AVX";
+  if (!core::cpu_has_avx()) GTEST_SKIP() << "this CPU has no AVX";
   using Items = pipeline::SmallTopItems<core::SimdSweep>;
   std::mt19937 rng(41);
   std::uniform_real_distribution<float> coord(-50.0f, 50.0f), size(0.0f, 8.0f);
@@ -232,7 +232,7 @@ TEST(TopSmall, WideBinningEqualsTheSseBinsBitForBit) {
 #if !HLBVH_AVX_CLUSTERING
   GTEST_SKIP() << "no AVX form of the binning on this host or compiler";
 #else
-  if (!pipeline::simd_clustering::wide_available()) GTEST_SKIP() << "this CPU has no AVX";
+  if (!core::cpu_has_avx()) GTEST_SKIP() << "this CPU has no AVX";
   using Sweep = core::SimdSweep;
   std::mt19937 rng(43);
   for (int trial = 0; trial < 200; ++trial) {

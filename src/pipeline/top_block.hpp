@@ -8,6 +8,7 @@
 
 #include <cstdint>
 
+#include "core/cpu_features.hpp"
 #include "core/sah_bins.hpp"
 #include "core/sweep_box.hpp"
 #include "pipeline/top_rotate.hpp"
@@ -86,7 +87,7 @@ inline TopChoice choose_top_split(const core::Bin* bins, const core::BinFrame& f
 inline void bin_positions(const TopView& v, std::uint32_t begin, std::uint32_t end, std::uint32_t stride,
                           const core::BinFrame& frame, core::Bin* bins) {
 #if HLBVH_AVX_CLUSTERING
-  if (simd_clustering::wide_available()) {
+  if (core::cpu_has_avx()) {
     simd_clustering::bin_wide(v.perm, v.cluster_box, v.cluster_prims, begin, end, stride, frame, bins);
     return;
   }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "core/cpu_features.hpp"
 #include "core/prefetch.hpp"
 #include "core/refs.hpp"
 #include "core/sah_bins.hpp"
@@ -15,7 +16,7 @@
 
 #if HLBVH_SIMD_SWEEP
 #include <emmintrin.h>
-#if defined(__x86_64__) && defined(__GNUC__)
+#if HLBVH_CPU_FEATURES
 #define HLBVH_AVX_CLUSTERING 1  // AVX forms, where the CPU has it: backend/cpu/clustering_avx.cpp
 #endif
 #endif
@@ -168,8 +169,6 @@ struct WideItems {
   float* best;
   std::uint32_t* nearest;
 };
-/// Whether the CPU and the OS run AVX (asked once).
-bool wide_available();
 /// The pass over n items in 8-wide vectors (backend/cpu/clustering_avx.cpp): the SSE pass's
 /// results bit for bit, emit_top 4-5% faster on the robot and the bunny.
 void find_nearest_wide(const WideItems& items, std::uint32_t n, float inv_scale);
@@ -232,7 +231,7 @@ struct SmallTopItems<core::SimdSweep> {
   /// The pass in AVX where the CPU has it (the same results), else in SSE.
   void find_nearest(std::uint32_t n, core::AreaScale s) {
 #if HLBVH_AVX_CLUSTERING
-    if (simd_clustering::wide_available()) {
+    if (core::cpu_has_avx()) {
       simd_clustering::find_nearest_wide({{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}, own, best, nearest}, n,
                                          s.inv_scale);
       return;

@@ -13,14 +13,10 @@
 #if HLBVH_AVX_CLUSTERING
 #include <immintrin.h>
 
-#include "core/cpu_features.hpp"
-
 #include <cfloat>
 #include <cstdint>
 
 namespace hlbvh::pipeline::simd_clustering {
-
-bool wide_available() { return core::cpu_has_avx(); }
 
 namespace {
 

@@ -32,15 +32,6 @@ bool slow_pdep_vendor() {
   return family < 0x19u;
 }
 
-}  // namespace
-
-bool pdep_fast() {
-  static const bool fast_vendor = !slow_pdep_vendor();
-  return fast_vendor && cpu_has_bmi2();
-}
-
-namespace {
-
 constexpr std::uint64_t kEveryThird = 0x1249249249249249ull;  // bits 0, 3, ..., 60: z's; y's << 1, x's << 2
 
 /// Where an axis's cell bits go in the code, and how many of its lowest bits the code drops.
@@ -81,6 +72,11 @@ __attribute__((target("bmi2"))) inline void pdep_loop(const Aabb* boxes, std::ui
 }
 
 }  // namespace
+
+bool pdep_fast() {
+  static const bool fast_vendor = !slow_pdep_vendor();
+  return fast_vendor && cpu_has_bmi2();
+}
 
 __attribute__((target("bmi2"))) void morton63_pdep(const Aabb* boxes, std::uint64_t* codes, std::uint32_t n,
                                                    const MortonFrame& f) {
