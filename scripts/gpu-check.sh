@@ -64,15 +64,24 @@ mkdir -p "$out"
 trap 'rc=$?; [ -n "${OUT:-}" ] && tar -czf "$OUT/gpu-check.tgz" -C "$out" --exclude="*.bvh" . ; exit $rc' EXIT
 failed=()
 
-# A device the library can use, or a clear stop.
+# The card and its driver first (the bundle's runtime needs a driver at least as new as the
+# CUDA toolkit that built it), then a device the library can use, or a clear stop.
+nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv >"$out/device.txt" 2>&1 || true
+nvidia-smi 2>/dev/null | grep -m1 "CUDA Version" >>"$out/device.txt" || true
+cat "$out/device.txt"
 if ! "$cli" build "$bunny" --backend cuda >"$out/probe.txt" 2>&1; then
   cat "$out/probe.txt" >&2
-  die "the CUDA backend cannot run here (no usable GPU?)"
+  die "the CUDA backend cannot run here (no usable GPU, or a driver older than the toolkit that built it?)"
 fi
 
 # ---------------------------------------------------------------------------------------------
 step "GPU tests"
-"$tests" --gtest_filter='Cuda*:*.Cuda*' >"$out/tests.txt" 2>&1 || { grep -B2 -A20 "FAILED\|Failure" "$out/tests.txt" | head -200 >&2; die "GPU tests (full log: $out/tests.txt)"; }
+# On failure the failing tests' lines, or the log's end when there are none (a crash, a CUDA
+# error before GoogleTest reports): `|| true`, so that set -e cannot end the script before die.
+"$tests" --gtest_filter='Cuda*:*.Cuda*' >"$out/tests.txt" 2>&1 || {
+  { grep -B2 -A20 "FAILED\|Failure" "$out/tests.txt" || tail -60 "$out/tests.txt"; } | head -200 >&2 || true
+  die "GPU tests (full log: $out/tests.txt)"
+}
 grep -E "^\[==========\]|^\[  PASSED|^\[  SKIPPED \] [0-9]" "$out/tests.txt" || true
 if grep -q "no CUDA device" "$out/tests.txt"; then die "GPU tests skipped although a device was found"; fi
 

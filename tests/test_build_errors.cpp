@@ -25,6 +25,26 @@ TEST(BuildErrors, NanAndInfTrianglesAreExcludedAndCounted) {
   EXPECT_TRUE(validate(bvh, s.view()).ok);
 }
 
+// Node ids reach three times the primitive count, and child slots twice an id, in 32-bit words
+// with a flag bit (pipeline/build_params.hpp): the limit is checked before any input is read,
+// so views that claim more than the limit over a few floats are safe to pass.
+TEST(BuildErrors, MorePrimitivesThanTheLimitIsAClearError) {
+  const float dummy[9] = {};
+  const std::uint32_t tri[3] = {0, 1, 2};
+  auto expect_limit = [](auto&& call, const char* what) {
+    try {
+      call();
+      FAIL() << "expected InvalidInput for " << what;
+    } catch (const InvalidInput& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(what), std::string::npos) << msg;
+      EXPECT_NE(msg.find(std::to_string((std::size_t{1} << 28) - 1)), std::string::npos) << msg;
+    }
+  };
+  expect_limit([&] { (void)build_boxes(BoxesView{dummy, dummy, std::size_t{1} << 28}); }, "too many boxes");
+  expect_limit([&] { (void)build(TriangleMeshView{dummy, 3, tri, std::size_t{1} << 28}); }, "too many triangles");
+}
+
 TEST(BuildErrors, IndexOutOfRangeNamesTheTriangle) {
   test::Scene s = test::grid_scene(6, 6, 2);
   s.indices[3 * 23 + 2] = 1000;

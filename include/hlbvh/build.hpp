@@ -21,7 +21,9 @@ namespace hlbvh {
 [[nodiscard]] Bvh build_sweep(const TriangleMeshView& mesh, const Options& options = {});
 [[nodiscard]] Bvh build_sweep_boxes(const BoxesView& boxes, const Options& options = {});
 
-/// True when this library was built with the CUDA backend and a CUDA device is usable now.
+/// True when this library was built with the CUDA backend and a CUDA device is usable now: a
+/// driver new enough for the runtime it was built with, and a current device whose compute
+/// capability one of the compiled architectures covers (checked once per process).
 [[nodiscard]] bool cuda_available();
 
 }  // namespace hlbvh

@@ -16,8 +16,11 @@
 
 namespace hlbvh::pipeline {
 
-/// The pipeline numbers primitives and nodes with 32-bit words whose top bit is a flag.
-inline constexpr std::size_t kMaxPrimitives = std::size_t{1} << 30;
+/// The pipeline numbers primitives and nodes with 32-bit words whose top bit is a flag. Node ids
+/// reach n - 1 + 2C - 2 < 3n (bottom nodes, cluster roots, top nodes; C <= n clusters) and a
+/// child slot is 2 * id + 1, which must stay below the flag bit: 3n <= 2^30 suffices.
+inline constexpr std::size_t kMaxPrimitives = std::size_t{1} << 28;
+static_assert(3 * kMaxPrimitives <= std::size_t{1} << 30, "child slots of every node id stay below the flag bit");
 
 inline BuildParams build_params(const Options& o) {
   // The size classes follow the cluster's position bits, as far as the code has room.

@@ -60,7 +60,7 @@ void emit_bottom(B& be, BuildState<B, Key>& s) {
   using Arena = typename BlockArenaOf<B>::type;
   std::optional<Arena> arena_store;
   if constexpr (kBlock > 0) {
-    // At most 2^30 primitives (build_params.hpp) and 4096 threads: positions fit 32 bits.
+    // At most 2^28 primitives (build_params.hpp) and 4096 threads: positions fit 32 bits.
     arena_store.emplace(n, be.threads());
     s.blocks = be.template alloc<Node>(arena_store->capacity());
     s.block_at = be.template alloc<std::uint32_t>(s.top_base);

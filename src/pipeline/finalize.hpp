@@ -102,7 +102,7 @@ struct LayoutView {
   /// Marks what lies below a node that wrote all of its primitives itself: nothing to do there
   /// (a block root so marked is not copied).
   HLBVH_HD void skip(std::uint32_t ref) const {
-    if (!core::is_leaf_ref(ref)) place[ref].dfs = kSkip;
+    if (!core::is_leaf_ref(ref)) place[ref] = {kSkip, 0u};  // whole: visit() loads both words
   }
 
   /// Writes an inner node (as a leaf if collapsed) and places its children. Returns false when

@@ -33,6 +33,25 @@ struct DeviceStatus {
   std::string why;  // when not usable
 };
 
+/// Why the current device cannot run this library's kernels (a compute capability that no
+/// compiled architecture covers, e.g. a Turing card under an sm_80+ build), or "" when it can.
+/// Without this, `auto` would pick the device and the build's first launch would fail.
+std::string missing_kernel_image() {
+  cudaFuncAttributes attr{};
+  const cudaError_t e = cudaFuncGetAttributes(&attr, kernels::store<std::uint32_t>);
+  if (e == cudaSuccess) return {};
+  (void)cudaGetLastError();
+  int device = 0, major = 0, minor = 0;
+  if (cudaGetDevice(&device) == cudaSuccess) {
+    (void)cudaDeviceGetAttribute(&major, cudaDevAttrComputeCapabilityMajor, device);
+    (void)cudaDeviceGetAttribute(&minor, cudaDevAttrComputeCapabilityMinor, device);
+  }
+  (void)cudaGetLastError();
+  return "device " + std::to_string(device) + " (compute capability " + std::to_string(major) + "." +
+         std::to_string(minor) + ") has no kernel image in this build (" + cudaGetErrorName(e) +
+         "; rebuild with its architecture in CMAKE_CUDA_ARCHITECTURES)";
+}
+
 const DeviceStatus& device_status() {
   static const DeviceStatus status = [] {
     DeviceStatus s;
@@ -50,6 +69,8 @@ const DeviceStatus& device_status() {
       s.why = std::string("cudaGetDeviceCount: ") + cudaGetErrorName(e) + ": " + cudaGetErrorString(e);
     } else if (count < 1) {
       s.why = "no CUDA device found";
+    } else if (const std::string missing = missing_kernel_image(); !missing.empty()) {
+      s.why = missing;
     } else {
       s.usable = true;
     }
@@ -293,14 +314,20 @@ void check_device_pointer(const void* p, const char* what) {
   HLBVH_CUDA_CHECK(cudaGetDevice(&device));
   int pageable = 0;
   HLBVH_CUDA_CHECK(cudaDeviceGetAttribute(&pageable, cudaDevAttrPageableMemoryAccess, device));
-  if (pageable) return;
   cudaPointerAttributes attr = {};
   const cudaError_t e = cudaPointerGetAttributes(&attr, p);
   if (e != cudaSuccess) {
     (void)cudaGetLastError();
+    if (pageable) return;  // the device reads any host memory
     throw InvalidInput(std::string("build_device: cannot tell where ") + what + " points (" + cudaGetErrorName(e) + ")");
   }
-  if (attr.type == cudaMemoryTypeUnregistered)
+  // Another GPU's memory: a kernel reading it without peer access faults, and the fault would
+  // poison the whole context instead of failing this call.
+  if (attr.type == cudaMemoryTypeDevice && attr.device != device)
+    throw InvalidInput(std::string("build_device: ") + what + " is memory of CUDA device " +
+                       std::to_string(attr.device) + ", but the build runs on device " + std::to_string(device) +
+                       " (make that device current, or copy the data to this one)");
+  if (attr.type == cudaMemoryTypeUnregistered && !pageable)
     throw InvalidInput(std::string("build_device: ") + what +
                        " is host memory that the device cannot read (pass device pointers, or use hlbvh::build)");
 }
