@@ -66,9 +66,11 @@ failed=()
 
 # The card and its driver first (the bundle's runtime needs a driver at least as new as the
 # CUDA toolkit that built it), then a device the library can use, or a clear stop.
-nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv >"$out/device.txt" 2>&1 || true
-nvidia-smi 2>/dev/null | grep -m1 "CUDA Version" >>"$out/device.txt" || true
-cat "$out/device.txt"
+if command -v nvidia-smi >/dev/null; then
+  nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv >"$out/device.txt" 2>&1 || true
+  nvidia-smi 2>/dev/null | grep -m1 "CUDA Version" >>"$out/device.txt" || true
+  cat "$out/device.txt"
+fi
 if ! "$cli" build "$bunny" --backend cuda >"$out/probe.txt" 2>&1; then
   cat "$out/probe.txt" >&2
   die "the CUDA backend cannot run here (no usable GPU, or a driver older than the toolkit that built it?)"
