@@ -3,6 +3,11 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
+
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include "hlbvh/hlbvh.hpp"
 #include "support/scenes.hpp"
@@ -44,6 +49,36 @@ TEST(BuildErrors, MorePrimitivesThanTheLimitIsAClearError) {
   expect_limit([&] { (void)build_boxes(BoxesView{dummy, dummy, std::size_t{1} << 28}); }, "too many boxes");
   expect_limit([&] { (void)build(TriangleMeshView{dummy, 3, tri, std::size_t{1} << 28}); }, "too many triangles");
 }
+
+#if defined(__SSE__)
+// A caller whose thread flushes subnormal results to zero (MXCSR FTZ: -ffast-math programs,
+// many game engines): boxes are still exact, since -0 is made +0 by its bits and not by an
+// addition that would flush a subnormal coordinate (core::canonical_zero).
+TEST(BuildErrors, SubnormalCoordinatesUnderFlushToZeroStayInTheirBoxes) {
+  const std::size_t n = 300;
+  std::vector<float> lo(3 * n), hi(3 * n), vertices(9 * n);
+  for (std::size_t i = 0; i < 3 * n; ++i) {
+    const float v = static_cast<float>(static_cast<int>(i % 97) - 48) * 1e-41f;  // subnormal or 0
+    lo[i] = v;
+    hi[i] = v + 5e-42f;
+    for (int k = 0; k < 3; ++k) vertices[3 * i + k] = v + static_cast<float>(k) * 3e-42f;
+  }
+  ASSERT_NE(lo[3], 0.0f);
+  ASSERT_LT(std::fabs(lo[3]), std::numeric_limits<float>::min());  // really subnormal
+  const BoxesView boxes{lo.data(), hi.data(), n};
+  const TriangleMeshView mesh{vertices.data(), 3 * n, nullptr, 0};
+  Options o;
+  o.threads = 1;
+  const unsigned csr = _mm_getcsr();
+  _mm_setcsr(csr | _MM_FLUSH_ZERO_ON);
+  const Bvh b = build_boxes(boxes, o);
+  const Bvh t = build(mesh, o);
+  _mm_setcsr(csr);
+  const ValidationResult vb = validate(b, boxes), vt = validate(t, mesh);
+  EXPECT_TRUE(vb.ok) << vb.message;
+  EXPECT_TRUE(vt.ok) << vt.message;
+}
+#endif
 
 TEST(BuildErrors, IndexOutOfRangeNamesTheTriangle) {
   test::Scene s = test::grid_scene(6, 6, 2);

@@ -13,7 +13,7 @@ struct TriangleMeshView {
   const float* vertices = nullptr;
   std::size_t num_vertices = 0;
   const std::uint32_t* indices = nullptr;  // nullptr: triangle soup
-  std::size_t num_triangles = 0;           // ignored for a soup (num_vertices / 3)
+  std::size_t num_triangles = 0;           // a soup has num_vertices / 3: leave 0 or give that
 
   [[nodiscard]] std::size_t triangle_count() const {
     return indices ? num_triangles : num_vertices / 3;

@@ -1,6 +1,7 @@
 // A 3-vector of floats with the few operations the builder needs. Host and device.
 #pragma once
 
+#include "core/bits.hpp"
 #include "hlbvh/config.hpp"
 
 namespace hlbvh::core {
@@ -34,7 +35,9 @@ HLBVH_HD inline Vec3 half_extent(const Vec3& lo, const Vec3& hi) {
 }
 
 /// Turns -0 into +0 so that min/max give the same bits whatever the order of their operands.
-HLBVH_HD inline float canonical_zero(float v) { return v + 0.0f; }
+/// By the bits, not by adding +0: under flush-to-zero (a caller's MXCSR, -ffast-math) the sum
+/// would also flush a subnormal coordinate, and a box would no longer hold its primitive.
+HLBVH_HD inline float canonical_zero(float v) { return (float_bits(v) << 1) == 0 ? 0.0f : v; }
 HLBVH_HD inline Vec3 canonical_zero(const Vec3& v) {
   return {canonical_zero(v.x), canonical_zero(v.y), canonical_zero(v.z)};
 }

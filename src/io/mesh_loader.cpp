@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <string>
 #include <system_error>
@@ -65,6 +66,22 @@ void check_indices(const std::string& path, const aiScene& scene) {
   }
 }
 
+/// A PLY file's header must end (assimp 5.2's PLY reader loops forever on a header cut off
+/// before `end_header`): checked on the file's first bytes before assimp sees it.
+void check_ply_header(const std::string& path) {
+  constexpr std::size_t kMaxHeader = std::size_t{1} << 20;  // far more than any real header
+  std::ifstream in(path, std::ios::binary);
+  std::string head(kMaxHeader, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.rfind("ply\n", 0) != 0 && head.rfind("ply\r", 0) != 0) return;  // not a PLY file
+  const std::size_t end = head.find("end_header");
+  if (end == std::string::npos) {
+    fail(path, head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
+                                        : "PLY header has no end_header line in its first 1 MiB");
+  }
+}
+
 }  // namespace
 
 Mesh load_mesh(const std::string& path) {
@@ -77,6 +94,8 @@ Mesh load_mesh(const std::string& path) {
   if (std::filesystem::is_directory(status)) {
     throw InvalidInput("cannot open '" + path + "': is a directory");
   }
+
+  check_ply_header(path);
 
   Assimp::Importer importer;
   // Parse without post-processing first, so bad face indices are reported by this loader (naming

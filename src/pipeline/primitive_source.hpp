@@ -87,11 +87,17 @@ struct TriangleSource {
 
 #if HLBVH_SIMD_SWEEP
   /// The box of vertices p, q, r (lanes 0-2) in SSE registers: the same bits as the scalar path
-  /// for finite input (min/max differ from min_f/max_f only in the sign of a zero, and + 0
-  /// makes that +0).
+  /// for finite input (min/max differ from min_f/max_f only in the sign of a zero, which
+  /// canonical_zeros makes +0).
   static core::SimdSweep::Box simd_box(__m128 p, __m128 q, __m128 r) {
-    const __m128 zero = _mm_setzero_ps();
-    return {_mm_add_ps(_mm_min_ps(p, _mm_min_ps(q, r)), zero), _mm_add_ps(_mm_max_ps(p, _mm_max_ps(q, r)), zero)};
+    return {canonical_zeros(_mm_min_ps(p, _mm_min_ps(q, r))), canonical_zeros(_mm_max_ps(p, _mm_max_ps(q, r)))};
+  }
+  /// core::canonical_zero lane-wise: a lane whose bits are those of -0 or +0 becomes +0, by
+  /// integer operations, exact under flush-to-zero.
+  static __m128 canonical_zeros(__m128 v) {
+    const __m128i bits = _mm_castps_si128(v);
+    const __m128i zero = _mm_cmpeq_epi32(_mm_slli_epi32(bits, 1), _mm_setzero_si128());
+    return _mm_castsi128_ps(_mm_andnot_si128(zero, bits));
   }
   /// 0 in lanes 0-2 exactly when every coordinate of p, q, r is finite (p - p is 0 for a finite
   /// coordinate and NaN otherwise); sums of these stay 0 or become NaN.

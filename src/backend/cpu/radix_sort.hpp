@@ -191,9 +191,9 @@ std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit
   return start;
 }
 
-/// Zeroes the counters c[0, n), n a multiple of 4, in place: std::fill became a call to memset
-/// for every pass of every bucket below, a few hundred bytes each (1.6% of the robot's
-/// instructions in memset, 0.4% after).
+/// Zeroes the counters c[0, n) in place, rounded up to a multiple of 4 (the caller's arrays
+/// have room): std::fill became a call to memset for every pass of every bucket below, a few
+/// hundred bytes each (1.6% of the robot's instructions in memset, 0.4% after).
 inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
 #if defined(__SSE2__)
   for (std::uint32_t d = 0; d < n; d += 4) _mm_storeu_si128(reinterpret_cast<__m128i*>(c + d), _mm_setzero_si128());
@@ -243,7 +243,7 @@ inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
     const int shift = 32 + lo + p * digit;
     const std::uint64_t* s = src;  // locals: the counter stores could alias captured pointers
     std::uint64_t* t = dst;
-    zero_counters(first, buckets);  // digit >= 4: a multiple of 4
+    zero_counters(first, buckets);  // fewer than 4 buckets (a few varying bits): 4 zeroed, inside the arrays
     zero_counters(second, buckets);
     // Unrolled eight times (here and in the scatter below, and in the blocks' passes): GCC
     // kept the loops' bounds on the stack and reloaded them every item; the sort of the
