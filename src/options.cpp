@@ -62,8 +62,9 @@ void check_options(const Options& o) {
           "traversal_cost must be a positive finite number");
   require(std::isfinite(o.intersection_cost) && o.intersection_cost > 0,
           "intersection_cost must be a positive finite number");
-  require(o.threads >= 0 && o.threads <= 4096,
-          "threads must be between 0 (all cores) and 4096, got " + std::to_string(o.threads));
+  require(o.threads >= 0 && o.threads <= kMaxThreads, "threads must be between 0 (all cores) and " +
+                                                          std::to_string(kMaxThreads) + ", got " +
+                                                          std::to_string(o.threads));
 }
 
 }  // namespace hlbvh

@@ -163,6 +163,9 @@ TEST(QueryRays, NaNAndZeroRaysMiss) {
   r = base();
   r.dir[2] = 0.0f;
   rays.push_back(r);
+  r = base();
+  r.dir[2] = 1e-40f;  // subnormal: the hit's t (5e40) overflows a float, which is a miss
+  rays.push_back(r);
   std::vector<RayHit> got(rays.size());
   std::vector<std::uint8_t> occ(rays.size());
   intersect(bvh, s.view(), rays.data(), rays.size(), got.data());
@@ -338,9 +341,17 @@ TEST(QueryRays, WrongInputThrows) {
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
   }
-  QueryOptions bad_threads;
-  bad_threads.threads = -1;
-  EXPECT_THROW(intersect(bvh, s.view(), &r, 1, &h, nullptr, bad_threads), InvalidOption);
+  // Thread counts out of [0, kMaxThreads] (oneTBB's arena crashed on 70000) in every batch query.
+  for (int threads : {-1, kMaxThreads + 1, 70000}) {
+    QueryOptions bad_threads;
+    bad_threads.threads = threads;
+    EXPECT_THROW(intersect(bvh, s.view(), &r, 1, &h, nullptr, bad_threads), InvalidOption) << threads;
+    EXPECT_THROW(occluded(bvh, s.view(), &r, 1, &o, nullptr, bad_threads), InvalidOption) << threads;
+    const float p[3] = {0, 0, 0};
+    ClosestPoint c;
+    EXPECT_THROW(closest_points(bvh, s.view(), p, 1, 1.0f, &c, nullptr, bad_threads), InvalidOption) << threads;
+    EXPECT_THROW((void)overlaps(bvh, s.view(), p, p, 1, bad_threads), InvalidOption) << threads;
+  }
 }
 
 TEST(QueryRays, ThreadCountDoesNotChangeAnswers) {

@@ -67,10 +67,14 @@ struct Options {
   /// choice of leaves and the top-level splits; `sah_cost()` of the result always uses 1 and 1.
   float traversal_cost = 1.0f;
   float intersection_cost = 1.0f;
-  /// Worker threads for the CPU backend; 0 means all cores.
+  /// Worker threads for the CPU backend; 0 means all cores, at most kMaxThreads.
   int threads = 0;
   Backend backend = Backend::cpu;
 };
+
+/// The most worker threads a build or a query batch may ask for (Options::threads,
+/// QueryOptions::threads).
+inline constexpr int kMaxThreads = 4096;
 
 /// Named trade-offs between build speed and tree quality.
 enum class Preset { fast, balanced, quality };

@@ -35,8 +35,7 @@ PyObject* named_tuple(nb::module_& m, const char* name, const char* fields, cons
 QueryOptions query_options(const std::string& backend, int threads) {
   QueryOptions q;
   q.backend = parse_backend(backend);
-  if (threads < 0) throw InvalidOption("threads must be >= 0, got " + std::to_string(threads));
-  q.threads = threads;
+  q.threads = threads;  // checked by the query (query/host_checks.hpp)
   return q;
 }
 
@@ -207,8 +206,7 @@ Returns:
           "overlaps",
           [](const PyBvh& self, nb::handle box_lo, nb::handle box_hi, nb::handle a, nb::handle b, int threads) {
             QueryOptions qo;
-            if (threads < 0) throw InvalidOption("threads must be >= 0, got " + std::to_string(threads));
-            qo.threads = threads;
+            qo.threads = threads;  // checked by the query
             const Points ql = import_points(box_lo, "box_lo");
             const Points qh = import_points(box_hi, "box_hi");
             if (ql.rows != qh.rows)

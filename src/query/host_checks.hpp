@@ -55,10 +55,17 @@ inline void check_array(const void* p, std::size_t count, const char* what, cons
                      " has a NaN or infinite coordinate or lo > hi (a refit cannot exclude it; rebuild instead)");
 }
 
+/// Throws InvalidOption unless 0 <= threads <= kMaxThreads (oneTBB's arena crashes far above).
+inline void check_threads(int threads) {
+  if (threads < 0 || threads > kMaxThreads)
+    throw InvalidOption("threads must be between 0 (all cores) and " + std::to_string(kMaxThreads) + ", got " +
+                        std::to_string(threads));
+}
+
 /// True when the batch runs on the CUDA backend. Throws InvalidOption when asked for CUDA in a
-/// library without it.
+/// library without it, or for a thread count out of range.
 inline bool on_cuda(const QueryOptions& options) {
-  if (options.threads < 0) throw InvalidOption("threads must be >= 0, got " + std::to_string(options.threads));
+  check_threads(options.threads);
   if (options.backend == Backend::cuda) {
 #if HLBVH_WITH_CUDA
     return true;

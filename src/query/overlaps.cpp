@@ -25,7 +25,7 @@ OverlapResult overlap_batch(const Bvh& bvh, const float* lo, const float* hi, st
   query::check_array(lo, count, what, "box_lo");
   query::check_array(hi, count, what, "box_hi");
   if (options.backend == Backend::cuda) throw InvalidOption(std::string(what) + ": overlaps run on the CPU only");
-  if (options.threads < 0) throw InvalidOption("threads must be >= 0, got " + std::to_string(options.threads));
+  query::check_threads(options.threads);
   OverlapResult result;
   result.offsets.assign(count + 1, 0);
   if (bvh.empty() || count == 0) return result;

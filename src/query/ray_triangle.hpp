@@ -58,7 +58,7 @@ struct TriangleHit {
   float t, u, v;
 };
 
-/// Double-sided test of triangle (a, b, c) against the ray; true for a hit with t in
+/// Double-sided test of triangle (a, b, c) against the ray; true for a hit with a finite t in
 /// [t_min, t_max] (closed), then `hit` is set. Degenerate triangles (det == 0) never hit.
 HLBVH_HD inline bool intersect_triangle(const RaySpace& s, const float* a, const float* b, const float* c, float t_min,
                                         float t_max, TriangleHit& hit) {
@@ -103,7 +103,9 @@ HLBVH_HD inline bool intersect_triangle(const RaySpace& s, const float* a, const
     u_out = float(vd / detd);
     v_out = float(wd / detd);
   }
-  if (!(t_out >= t_min && t_out <= t_max)) return false;
+  // A hit too far for a float (a direction of subnormal length) is a miss: t = inf means no
+  // hit in the results, even when t_max is inf.
+  if (!(t_out >= t_min && t_out <= t_max) || !core::is_finite(t_out)) return false;
   hit.t = t_out;
   hit.u = u_out;
   hit.v = v_out;
