@@ -136,6 +136,33 @@ TEST_F(FileFormat, RoundTripIsExact) {
   EXPECT_EQ(read_bytes(path("b.bvh")), read_bytes(path("a.bvh")));
 }
 
+// Queries follow the links without checking them, so a file whose tree breaks the layout
+// (docs/FORMAT.md) is rejected when loaded: a right child pointing back at the root sent
+// ray_cast into an endless loop, a leaf past prim_order read out of bounds.
+TEST_F(FileFormat, RejectsTreesThatBreakTheLayout) {
+  const std::vector<std::pair<const char*, void (*)(hlbvh::Bvh&)>> cases = {
+      {"right child back at the root", [](hlbvh::Bvh& b) { b.nodes[0].b = 0; }},
+      {"left child not the next node", [](hlbvh::Bvh& b) { b.nodes[0].a = 2; }},
+      {"right child past the end", [](hlbvh::Bvh& b) { b.nodes[0].b = 7; }},
+      {"leaf past prim_order", [](hlbvh::Bvh& b) { b.nodes[2] = node(0, 0, 0, 1, 1, 1, 0x7ffffc17u, hlbvh::kLeafFlag | 8); }},
+      {"empty leaf", [](hlbvh::Bvh& b) { b.nodes[2].b = hlbvh::kLeafFlag; }},
+      {"leaves overlapping", [](hlbvh::Bvh& b) { b.nodes[2].a = 1; }},
+      {"a slot no leaf covers", [](hlbvh::Bvh& b) { b.prim_order.push_back(3); }},
+      {"a node no walk reaches", [](hlbvh::Bvh& b) { b.nodes.push_back(b.nodes[2]); }},
+      {"a primitive index past the input", [](hlbvh::Bvh& b) { b.prim_order[1] = 5; }},
+      {"primitives without nodes", [](hlbvh::Bvh& b) { b.nodes.clear(); }},
+  };
+  for (const auto& [what, corrupt] : cases) {
+    hlbvh::Bvh bvh = small_bvh();
+    corrupt(bvh);
+    hlbvh::save_bvh(bvh, path("c.bvh"));
+    const std::string msg = invalid_input_message([&] { (void)hlbvh::load_bvh(path("c.bvh")); });
+    EXPECT_NE(msg.find("is not a valid BVH"), std::string::npos) << what << ": " << msg;
+  }
+  hlbvh::save_bvh(small_bvh(), path("ok.bvh"));
+  EXPECT_NO_THROW((void)hlbvh::load_bvh(path("ok.bvh")));
+}
+
 TEST_F(FileFormat, EmptyBvhIsJustTheHeader) {
   hlbvh::Bvh empty;
   empty.input_primitives = 7;

@@ -14,7 +14,10 @@ inline constexpr unsigned kFileVersion = 1;
 void save_bvh(const Bvh& bvh, const std::string& path);
 
 /// Reads a file written by save_bvh. Throws InvalidInput for a file that is not such a file,
-/// has another version, or is truncated. Statistics are not stored.
+/// has another version, is truncated, or whose tree breaks the layout the queries rely on
+/// (docs/FORMAT.md: depth-first preorder, leaves tiling prim_order, primitive indices below the
+/// input count). Whether boxes hold their primitives needs the mesh: validate(). Statistics are
+/// not stored.
 [[nodiscard]] Bvh load_bvh(const std::string& path);
 
 }  // namespace hlbvh

@@ -81,6 +81,51 @@ bool mul_add(std::uint64_t a, std::uint64_t b, std::uint64_t c, std::uint64_t& o
   return true;
 }
 
+/// The tree layout of docs/FORMAT.md, which the queries rely on without checking: nodes in
+/// depth-first preorder from the root (every node visited once, at its own index, so every link
+/// is in range and every walk ends), leaves tiling prim_order in that order, and primitive
+/// indices below the input count. A corrupt file otherwise sends a query out of bounds or into
+/// a loop. One pass over the nodes.
+void check_layout(const Bvh& bvh, std::uint64_t input_primitives, const std::string& where) {
+  auto bad = [&](const std::string& what) { throw InvalidInput(where + " is not a valid BVH: " + what); };
+  const std::size_t n = bvh.nodes.size();
+  if (n == 0) {
+    if (!bvh.prim_order.empty()) bad("no nodes but " + std::to_string(bvh.prim_order.size()) + " primitives");
+    return;
+  }
+  std::vector<std::uint32_t> pending{0};
+  std::size_t visited = 0;
+  std::uint64_t next_slot = 0;
+  while (!pending.empty()) {
+    const std::uint32_t i = pending.back();
+    pending.pop_back();
+    if (i != visited) bad("node " + std::to_string(i) + " is not where a depth-first walk reaches it");
+    ++visited;
+    const Node& node = bvh.nodes[i];
+    if (is_leaf(node)) {
+      const std::uint32_t count = leaf_count(node);
+      if (count == 0) bad("leaf " + std::to_string(i) + " holds no primitive");
+      if (leaf_first(node) != next_slot) bad("leaf " + std::to_string(i) + " does not start where the previous one ended");
+      next_slot += count;
+      if (next_slot > bvh.prim_order.size()) bad("leaf " + std::to_string(i) + " runs past prim_order");
+    } else {
+      if (node.a != i + 1 || node.b <= node.a || node.b >= n)
+        bad("inner node " + std::to_string(i) + " has children " + std::to_string(node.a) + " and " +
+            std::to_string(node.b) + " (left must be the next node, right after it)");
+      pending.push_back(node.b);
+      pending.push_back(node.a);
+    }
+  }
+  if (visited != n) bad(std::to_string(n - visited) + " nodes are not reached from the root");
+  if (next_slot != bvh.prim_order.size())
+    bad("the leaves cover " + std::to_string(next_slot) + " of " + std::to_string(bvh.prim_order.size()) +
+        " primitive slots");
+  for (std::size_t k = 0; k < bvh.prim_order.size(); ++k)
+    if (bvh.prim_order[k] >= input_primitives)
+      bad("prim_order[" + std::to_string(k) + "] = " + std::to_string(bvh.prim_order[k]) + " but the input had " +
+          std::to_string(input_primitives) + " primitives");
+}
+
 }  // namespace
 
 void save_bvh(const Bvh& bvh, const std::string& path) {
@@ -176,6 +221,7 @@ Bvh load_bvh(const std::string& path) {
   }
   swap_words_if_big_endian(bvh.nodes.data(), bvh.nodes.size() * (kNodeBytes / 4));
   swap_words_if_big_endian(bvh.prim_order.data(), bvh.prim_order.size());
+  check_layout(bvh, input_primitives, where);
   bvh.max_leaf_size = max_leaf_size;
   bvh.input_primitives = static_cast<std::size_t>(input_primitives);
   bvh.stats.input_primitives = bvh.input_primitives;
