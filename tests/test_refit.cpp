@@ -192,6 +192,19 @@ TEST(Refit, WrongInputThrows) {
   Bvh nbvh = build(nan.view());
   ASSERT_GT(nbvh.stats.excluded, 0u);
   EXPECT_NO_THROW(refit(nbvh, nan.view()));
+  // One that the new mesh makes valid is an error before anything changes: the tree cannot take
+  // it in, and keeping it out would make every query miss it.
+  test::Scene healed = nan;
+  for (float& v : healed.vertices)
+    if (!std::isfinite(v)) v = 0.5f;
+  const OutputVector<Node> before = nbvh.nodes;
+  try {
+    refit(nbvh, healed.view());
+    ADD_FAILURE() << "no InvalidInput for an excluded triangle made valid";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("excluded by the build"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(same_nodes(before, nbvh.nodes));
   // An empty tree stays empty.
   const test::Scene none = test::uniform_scene(0, 1);
   Bvh empty = build(none.view());

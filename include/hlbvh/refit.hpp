@@ -14,7 +14,9 @@ namespace hlbvh {
 /// Throws InvalidInput when new_mesh has another triangle count than the tree was built over
 /// (nothing is changed then), and for a triangle of the tree with a NaN/Inf vertex or an index
 /// out of range, naming it (a refit cannot exclude a primitive; the boxes are then unspecified:
-/// refit again with a valid mesh or rebuild). Triangles excluded by the build stay excluded.
+/// refit again with a valid mesh or rebuild). Triangles excluded by the build stay excluded;
+/// one that new_mesh makes valid is InvalidInput too, before anything changes (the tree cannot
+/// take it in: rebuild).
 /// An empty tree stays empty.
 void refit(Bvh& bvh, const TriangleMeshView& new_mesh, const QueryOptions& options = {});
 

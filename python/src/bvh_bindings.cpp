@@ -377,7 +377,8 @@ Args:
 
 The tree then passes validate() against the new mesh, and the queries use it: `vertices` (and
 `faces` when given) replace the arrays the tree keeps. Quality degrades as the motion grows:
-rebuild then.
+rebuild then. A triangle the build excluded (NaN/Inf) that the new mesh makes valid is a
+ValueError, raised before anything changes: a refit cannot add it to the tree.
 
 Args:
     vertices: (N, 3) float array, the moved vertices (same triangles).

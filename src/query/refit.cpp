@@ -114,6 +114,22 @@ std::uint32_t refit_on_cpu(Bvh& bvh, const Src& src, int threads) {
   return bad;
 }
 
+/// A primitive the build excluded (NaN/Inf) that the new input makes valid cannot join the tree:
+/// the refit would keep it out silently, every query would miss it, and validate() would fail.
+/// Checked before any box changes, only when the build excluded some.
+template <class Src>
+void check_no_excluded_became_valid(const Bvh& bvh, const Src& src, const char* what, const char* kind) {
+  if (bvh.prim_order.size() >= src.count) return;
+  std::vector<std::uint8_t> in_tree(src.count, 0);
+  for (const std::uint32_t p : bvh.prim_order) in_tree[p] = 1;
+  for (std::uint32_t p = 0; p < src.count; ++p) {
+    core::Aabb box;
+    if (!in_tree[p] && src.indices_ok(p) && src.box(p, box))
+      throw InvalidInput(std::string(what) + ": " + kind + " " + std::to_string(p) +
+                         " was excluded by the build (NaN/Inf) but is valid now; a refit cannot add it (rebuild)");
+  }
+}
+
 template <class Src, class Throw>
 void refit_any(Bvh& bvh, const Src& src, const QueryOptions& options, Throw&& throw_bad) {
   const bool cuda = query::on_cuda(options);
@@ -134,11 +150,13 @@ void refit_any(Bvh& bvh, const Src& src, const QueryOptions& options, Throw&& th
 
 void refit(Bvh& bvh, const TriangleMeshView& new_mesh, const QueryOptions& options) {
   const pipeline::TriangleSource src = query::checked_mesh(bvh, new_mesh, "refit");
+  check_no_excluded_became_valid(bvh, src, "refit", "triangle");
   refit_any(bvh, src, options, [&](std::uint32_t p) { query::throw_bad_triangle(src, p, "refit"); });
 }
 
 void refit_boxes(Bvh& bvh, const BoxesView& new_boxes, const QueryOptions& options) {
   const pipeline::BoxSource src = query::checked_boxes(bvh, new_boxes, "refit_boxes");
+  check_no_excluded_became_valid(bvh, src, "refit_boxes", "box");
   refit_any(bvh, src, options, [&](std::uint32_t p) { query::throw_bad_box(src, p, "refit_boxes"); });
 }
 
