@@ -175,6 +175,28 @@ TEST(QueryClosestPoint, PointOnTriangleHasZeroDistanceAndLiesOnIt) {
   }
 }
 
+// Far from the mesh the point still lies on its triangle and agrees with its barycentrics (it
+// was p plus the offset, which at 1e17 against a unit triangle cancelled to x = 0).
+TEST(QueryClosestPoint, FarQueriesGiveAPointOnTheTriangle) {
+  const std::vector<float> v = {1, 2, 3, 2, 2, 3, 1, 3, 3};
+  const TriangleMeshView mesh{v.data(), 3, nullptr, 0};
+  const Bvh bvh = build(mesh);
+  for (const float far : {1e17f, -3e20f, 1e30f}) {
+    for (int axis = 0; axis < 3; ++axis) {
+      float p[3] = {0, 0, 0};
+      p[axis] = far;
+      ClosestPoint c;
+      closest_points(bvh, mesh, p, 1, kInf, &c);
+      ASSERT_EQ(c.prim, 0u) << far << " " << axis;
+      EXPECT_EQ(c.point[2], 3.0f) << far << " " << axis;  // the triangle's plane
+      EXPECT_TRUE(c.point[0] >= 1.0f && c.point[0] <= 2.0f && c.point[1] >= 2.0f && c.point[1] <= 3.0f)
+          << far << " " << axis << ": " << c.point[0] << " " << c.point[1];
+      EXPECT_FLOAT_EQ(c.point[0], 1.0f + c.u);
+      EXPECT_FLOAT_EQ(c.point[1], 2.0f + c.v);
+    }
+  }
+}
+
 TEST(QueryClosestPoint, ZeroAreaTrianglesUseTheirEdges) {
   // Each triangle repeats a vertex of the segment (0,0,0)-(1,0,0), in every position; the point
   // above the segment's middle is at distance 1 from all of them.

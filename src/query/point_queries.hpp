@@ -36,14 +36,15 @@ HLBVH_HD inline ClosestPoint no_point() {
   return {inf_f(), kNone, {nan, nan, nan}, 0.0f, 0.0f};
 }
 
-/// The float result of a candidate found for query point p.
-HLBVH_HD inline ClosestPoint to_closest_point(const float* p, const NearestHit& h) {
+/// The float result of a candidate found for query point p on triangle (a, b, c). The point
+/// comes from the vertices and the barycentrics, not from p plus the offset: far from the mesh
+/// (p at 1e17 against a unit triangle) that sum cancels to a point off the triangle.
+HLBVH_HD inline ClosestPoint to_closest_point(const NearestHit& h, const float* a, const float* b, const float* c) {
   ClosestPoint out;
   out.distance = float(sqrt(h.d2));
   out.prim = h.prim;
-  out.point[0] = float(p[0] + h.where.offset.x);
-  out.point[1] = float(p[1] + h.where.offset.y);
-  out.point[2] = float(p[2] + h.where.offset.z);
+  for (int k = 0; k < 3; ++k)
+    out.point[k] = float(double(a[k]) + h.where.u * (double(b[k]) - a[k]) + h.where.v * (double(c[k]) - a[k]));
   out.u = float(h.where.u);
   out.v = float(h.where.v);
   return out;
@@ -72,9 +73,10 @@ HLBVH_HD inline TraceStatus closest_point(const Node* nodes, const std::uint32_t
   NearestHit best;
   const TraceStatus st =
       trace_nearest(nodes, prim_order, p, search_bound_d2(max_distance), stack, capacity, test, best, count);
-  if (st == TraceStatus::done && best.prim != kNone) {
-    const ClosestPoint c = to_closest_point(p, best);
-    if (c.distance <= max_distance) out = c;
+  const float *a, *b, *c;
+  if (st == TraceStatus::done && best.prim != kNone && triangle_vertices(mesh, best.prim, a, b, c)) {
+    const ClosestPoint hit = to_closest_point(best, a, b, c);
+    if (hit.distance <= max_distance) out = hit;
   }
   return st;
 }

@@ -52,7 +52,8 @@ inline ClosestPoint brute_closest(const Scene& scene, const float* p, float max_
     if (q.d2 < best.d2 || (q.d2 == best.d2 && t < best.prim)) best = {q.d2, static_cast<std::uint32_t>(t), q};
   }
   if (best.prim == kNoPrim) return none;
-  const ClosestPoint c = query::to_closest_point(p, best);
+  const ClosestPoint c =
+      query::to_closest_point(best, scene.vertex(best.prim, 0), scene.vertex(best.prim, 1), scene.vertex(best.prim, 2));
   return c.distance <= max_distance ? c : none;
 }
 
