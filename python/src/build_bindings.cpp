@@ -35,11 +35,23 @@ bool bool_option(const std::string& key, nb::handle v) {
   return nb::cast<bool>(v);
 }
 
+/// An integer option: a Python int or any integer type with __index__ (numpy's), not a bool.
 int int_option(const std::string& key, nb::handle v) {
-  if (nb::isinstance<nb::bool_>(v) || !nb::isinstance<nb::int_>(v))
-    throw nb::type_error(("option " + key + " must be an int, got " + nb::cast<std::string>(v.type().attr("__qualname__"))).c_str());
+  auto type_error = [&] {
+    return nb::type_error(("option " + key + " must be an int, got " + nb::cast<std::string>(v.type().attr("__qualname__"))).c_str());
+  };
+  if (nb::isinstance<nb::bool_>(v)) throw type_error();
+  nb::object as_int = nb::borrow(v);
+  if (!nb::isinstance<nb::int_>(v)) {
+    PyObject* index = PyNumber_Index(v.ptr());  // numpy.int64 and friends; floats and numpy.bool_ refuse
+    if (index == nullptr) {
+      PyErr_Clear();
+      throw type_error();
+    }
+    as_int = nb::steal(index);
+  }
   long long x = 0;
-  if (!nb::try_cast(v, x) || x < INT_MIN || x > INT_MAX)
+  if (!nb::try_cast(as_int, x) || x < INT_MIN || x > INT_MAX)
     throw InvalidOption(key + " is out of range, got " + std::string(nb::str(v).c_str()));
   return static_cast<int>(x);
 }

@@ -207,6 +207,12 @@ def test_unknown_option_is_a_type_error(mesh):
         hlbvh.build(v, f, max_leaf_size=4.0)
     with pytest.raises(TypeError, match="fit_cells"):
         hlbvh.build(v, f, fit_cells=1)
+    with pytest.raises(TypeError, match="max_leaf_size must be an int"):
+        hlbvh.build(v, f, max_leaf_size=np.bool_(True))
+    # numpy's integers are integers (they have __index__), numpy's floats are not
+    assert hlbvh.build(v, f, max_leaf_size=np.int64(4), threads=np.uint8(1)).max_leaf_size == 4
+    with pytest.raises(TypeError, match="max_leaf_size must be an int"):
+        hlbvh.build(v, f, max_leaf_size=np.float32(4))
 
 
 def test_bad_option_values(mesh):

@@ -183,8 +183,11 @@ def test_query_arguments():
         bvh.closest_point(o, max_dist=-1.0)
     with pytest.raises(hlbvh.InvalidInput, match="triangles"):
         bvh.ray_cast(o, d, vertices=v, faces=f[:10])  # another mesh than the tree's
-    with pytest.raises(hlbvh.InvalidOption):
-        bvh.ray_cast(o, d, threads=-1)
+    for threads in (-1, 4097, 70000):  # 70000 crashed inside oneTBB's arena
+        with pytest.raises(hlbvh.InvalidOption, match="threads"):
+            bvh.ray_cast(o, d, threads=threads)
+        with pytest.raises(hlbvh.InvalidOption, match="threads"):
+            bvh.closest_point(o, threads=threads)
     assert np.array_equal(bvh.ray_cast(o, d, threads=1).t, a.t)
 
 
