@@ -25,7 +25,16 @@ using namespace nb::literals;
 
 namespace {
 
-std::string fspath(nb::handle path) { return nb::cast<std::string>(nb::module_::import_("os").attr("fspath")(path)); }
+/// A str or os.PathLike path as UTF-8; bytes paths (and anything else) are a TypeError, not the
+/// std::bad_cast that casting os.fspath's bytes to a string raised.
+std::string fspath(nb::handle path) {
+  const nb::object p = nb::module_::import_("os").attr("fspath")(path);
+  if (!nb::isinstance<nb::str>(p))
+    throw nb::type_error(("path must be a str or os.PathLike of str, got " +
+                          nb::cast<std::string>(path.type().attr("__qualname__")))
+                             .c_str());
+  return nb::cast<std::string>(p);
+}
 
 const char* kind_name(Kind k) {
   switch (k) {

@@ -106,6 +106,15 @@ def test_load_rejects_bad_files(mesh, tmp_path):
         hlbvh.load(good, v + 10, f)  # boxes no longer hold the triangles
     with pytest.raises(hlbvh.Error):
         hlbvh.build(v, f).save(tmp_path / "no" / "such" / "dir.bvh")
+    # a corrupt tree that the header and sizes cannot tell: its root's right child points back at
+    # the root (a ray_cast then looped forever)
+    data = bytearray(good.read_bytes())
+    data[48 + 28:48 + 32] = (0).to_bytes(4, "little")
+    bad.write_bytes(bytes(data))
+    with pytest.raises(hlbvh.InvalidInput, match="not a valid BVH"):
+        hlbvh.load(bad)
+    with pytest.raises(TypeError, match="path must be a str"):
+        hlbvh.load(bytes(good))
 
 
 def test_validate_reports_a_wrong_mesh(mesh):
