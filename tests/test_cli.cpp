@@ -197,6 +197,13 @@ TEST_F(Cli, UsageErrors) {
   expect_one_error_line(run("build " + quoted(kBunny) + " --repeat 0"), 2);
   expect_one_error_line(run("build " + quoted(kBunny) + " --threads many"), 2);
   expect_one_error_line(run("validate only_one_arg.bvh"), 2);
+  // An empty output path saved nothing and said nothing; a camera without a direction wrote a
+  // blank image.
+  expect_one_error_line(run("build " + quoted(kBunny) + " --out ''"), 2);
+  expect_one_error_line(run("render " + quoted(kBunny) + " --out ''"), 2);
+  expect_one_error_line(run("render " + quoted(kBunny) + " --out " + quoted(path("r.png")) +
+                            " --width 8 --height 8 --eye 1,2,3 --look 1,2,3"),
+                        2);
   // Values the library rejects are usage errors too, named by the option.
   const Result r = run("build " + quoted(kBunny) + " --sah-bins 100");
   expect_one_error_line(r, 2);

@@ -30,6 +30,12 @@ namespace {
 
 using render::Rgb;
 
+TEST(Render, ACameraWithoutADirectionIsAnError) {
+  const render::Point p = {1, 2, 3};
+  EXPECT_THROW((void)render::fit_camera({0, 0, 0}, {1, 1, 1}, 8, 8, p, p), InvalidOption);
+  EXPECT_NO_THROW((void)render::fit_camera({0, 0, 0}, {1, 1, 1}, 8, 8, p, render::Point{0, 0, 0}));
+}
+
 TEST(Render, PixelsAgreeWithBruteForce) {
   const test::Scene s = test::uniform_scene(3000, 3);
   const Bvh bvh = build(s.view());

@@ -113,7 +113,9 @@ Options options_from(const BuildArgs& args) {
 CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
   CLI::App* cmd = app.add_subcommand("build", "Build a BVH over a mesh file and report its stats");
   cmd->add_option("MESH", args.mesh, "mesh file (PLY, OBJ, STL, glTF, ...)")->required();
-  cmd->add_option("--out", args.out, "save the BVH to this file (docs/FORMAT.md)");
+  cmd->add_option("--out", args.out, "save the BVH to this file (docs/FORMAT.md)")
+      ->check(CLI::Validator([](const std::string& s) { return s.empty() ? std::string("an empty path") : std::string(); },
+                             "PATH"));
   cmd->add_flag("--json", args.json, "print one JSON object instead of the table");
   cmd->add_option("--builder", args.builder, "hlbvh, or sweep (the full-sweep SAH reference)")
       ->check(CLI::IsMember({"hlbvh", "sweep"}))

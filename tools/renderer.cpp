@@ -51,6 +51,10 @@ Camera fit_camera(const Point& lo, const Point& hi, int width, int height, const
   c.look = look ? *look : centre;
   if (eye) {
     c.eye = *eye;
+    // A camera with no direction would cast NaN rays and write a blank image.
+    if (c.eye[0] == c.look[0] && c.eye[1] == c.look[1] && c.eye[2] == c.look[2])
+      throw InvalidOption("the eye and the point looked at must differ (both at " + std::to_string(c.eye[0]) +
+                          "," + std::to_string(c.eye[1]) + "," + std::to_string(c.eye[2]) + ")");
     return c;
   }
   // The bounding sphere in the narrower of the two fields of view.

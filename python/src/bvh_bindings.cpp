@@ -406,6 +406,8 @@ Raises:
       "load",
       [](nb::handle path, nb::handle vertices, nb::handle faces) {
         const std::string p = fspath(path);
+        if (vertices.is_none() && !faces.is_none())
+          throw nb::type_error("load: faces given without vertices (pass both, or vertices alone for a soup)");
         Bvh bvh;
         {
           nb::gil_scoped_release release;

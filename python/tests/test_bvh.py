@@ -115,6 +115,8 @@ def test_load_rejects_bad_files(mesh, tmp_path):
         hlbvh.load(bad)
     with pytest.raises(TypeError, match="path must be a str"):
         hlbvh.load(bytes(good))
+    with pytest.raises(TypeError, match="faces given without vertices"):
+        hlbvh.load(good, None, f)
 
 
 def test_validate_reports_a_wrong_mesh(mesh):
