@@ -235,6 +235,26 @@ TEST_F(MeshLoader, PlyWithTruncatedHeaderIsAnErrorNotAHang) {
   }
 }
 
+// A binary PLY cut short inside its data: assimp read past the end and reported garbage
+// indices; the header's counts give the bytes it needs, checked first.
+TEST_F(MeshLoader, BinaryPlyCutInsideItsDataIsTruncated) {
+  std::string file =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::size_t header = file.size();
+  const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  file.append(reinterpret_cast<const char*>(v), sizeof v);
+  file.push_back(3);
+  const std::int32_t f[3] = {0, 1, 2};
+  file.append(reinterpret_cast<const char*>(f), sizeof f);
+  EXPECT_EQ(hlbvh::load_mesh(write("full.ply", file)).num_triangles(), 1u);
+  for (std::size_t body : {std::size_t{0}, std::size_t{20}, std::size_t{36}, std::size_t{48}}) {
+    const std::string p = write("short.ply", file.substr(0, header + body));
+    const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+    EXPECT_NE(msg.find("truncated"), std::string::npos) << body << ": " << msg;
+  }
+}
+
 TEST_F(MeshLoader, PlyIndexOutOfRangeNamesMeshAndFace) {
   const std::string p =
       write("bad.ply",

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <system_error>
 
@@ -66,8 +67,59 @@ void check_indices(const std::string& path, const aiScene& scene) {
   }
 }
 
+/// Bytes of a PLY scalar type, 0 for an unknown one.
+std::uint64_t ply_type_bytes(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+/// The fewest bytes the elements of a binary PLY header need: every scalar property, and every
+/// list's count, plus three indices for a face list (fewer make no triangle). An unknown type
+/// gives 0 (no claim). Saturates instead of overflowing on hostile counts.
+std::uint64_t ply_min_body_bytes(const std::string& header) {
+  std::istringstream lines(header);
+  std::string line;
+  std::uint64_t total = 0, count = 0, per = 0;
+  bool face = false;
+  auto close = [&] {
+    const std::uint64_t add = per == 0 ? 0 : (count > UINT64_MAX / per ? UINT64_MAX : count * per);
+    total = add > UINT64_MAX - total ? UINT64_MAX : total + add;
+    per = 0;
+  };
+  while (std::getline(lines, line)) {
+    std::istringstream w(line);
+    std::string key, a, b;
+    w >> key;
+    if (key == "element") {
+      close();
+      w >> a >> count;
+      if (!w) return 0;
+      face = a == "face";
+    } else if (key == "property") {
+      w >> a;
+      if (a == "list") {
+        w >> a >> b;
+        const std::uint64_t n = ply_type_bytes(a), i = ply_type_bytes(b);
+        if (n == 0 || i == 0) return 0;
+        per += n + (face ? 3 * i : 0);
+      } else {
+        const std::uint64_t n = ply_type_bytes(a);
+        if (n == 0) return 0;
+        per += n;
+      }
+    }
+  }
+  close();
+  return total;
+}
+
 /// A PLY file's header must end (assimp 5.2's PLY reader loops forever on a header cut off
-/// before `end_header`): checked on the file's first bytes before assimp sees it.
+/// before `end_header`), and a binary file must hold at least what its header announces (cut
+/// short, assimp read past its data and reported garbage indices): checked on the file's first
+/// bytes and its size before assimp sees it.
 void check_ply_header(const std::string& path) {
   constexpr std::size_t kMaxHeader = std::size_t{1} << 20;  // far more than any real header
   std::ifstream in(path, std::ios::binary);
@@ -80,6 +132,16 @@ void check_ply_header(const std::string& path) {
     fail(path, head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
                                         : "PLY header has no end_header line in its first 1 MiB");
   }
+  const std::string header = head.substr(0, end);
+  if (header.find("format binary_") == std::string::npos) return;  // ASCII: assimp reports a short file itself
+  const std::size_t body = head.find('\n', end);
+  if (body == std::string::npos) return;
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(path, ec);
+  const std::uint64_t need = ply_min_body_bytes(header);
+  if (!ec && size - (body + 1) < need)
+    fail(path, "truncated: its PLY header announces at least " + std::to_string(need) + " bytes of data, the file has " +
+                   std::to_string(size - (body + 1)));
 }
 
 }  // namespace
