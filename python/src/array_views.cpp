@@ -42,8 +42,16 @@ InArray as_ndarray(nb::handle obj, const char* name, const char* expected, nb::o
     holder = obj.attr("detach")();
     if (nb::try_cast(holder, a, false)) return a;
   }
+  // An array that DLPack cannot export (object, string, structured or byte-swapped dtypes) is
+  // named with its dtype, which is what the caller has to change.
+  PyErr_Clear();  // what a failed DLPack export may have left set
+  std::string got = py_type_name(obj);
+  if (nb::hasattr(obj, "dtype")) {
+    const nb::object dtype = obj.attr("dtype");
+    got += " of dtype " + std::string(nb::str(dtype).c_str());
+  }
   throw nb::type_error((std::string(name) + " must be " + expected + " (numpy array, torch tensor or anything with "
-                        "DLPack), got " + py_type_name(obj))
+                        "DLPack), got " + got)
                            .c_str());
 }
 

@@ -251,6 +251,11 @@ def test_shape_and_dtype_errors_name_the_argument(mesh):
         hlbvh.build(v, f > 3)
     with pytest.raises(TypeError, match="vertices must be"):
         hlbvh.build("not an array", f)
+    # arrays that DLPack cannot export are named with their dtype, which is what to change
+    with pytest.raises(TypeError, match=r"vertices must be.*dtype >f4"):
+        hlbvh.build(v.astype(">f4"), f)
+    with pytest.raises(TypeError, match=r"vertices must be.*dtype object"):
+        hlbvh.build(v.astype(object), f)
     with pytest.raises(hlbvh.InvalidInput, match="multiple of 3"):
         hlbvh.build(v[:10])
 
