@@ -200,6 +200,9 @@ TEST_F(Cli, UsageErrors) {
   // An empty output path saved nothing and said nothing; a camera without a direction wrote a
   // blank image.
   expect_one_error_line(run("build " + quoted(kBunny) + " --out ''"), 2);
+  const Result tile = run("build " + quoted(kBunny) + " --tile 0");  // hidden: still named
+  expect_one_error_line(tile, 2);
+  EXPECT_NE(tile.err.find("--tile must be"), std::string::npos) << tile.err;
   expect_one_error_line(run("render " + quoted(kBunny) + " --out ''"), 2);
   expect_one_error_line(run("render " + quoted(kBunny) + " --out " + quoted(path("r.png")) +
                             " --width 8 --height 8 --eye 1,2,3 --look 1,2,3"),

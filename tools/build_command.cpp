@@ -146,9 +146,17 @@ CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
                                 "bottom ranges of 2 to this many primitives built by merging (0 off, at most 32)");
   cmd->add_flag("--cubic-cells", args.cubic_cells,
                 "cubic Morton cells on every axis (no stretch along an axis where the primitives are long)");
+  // Hidden (a benchmark aid); CLI11 leaves a hidden option's name out of a range error, so the
+  // check names it.
   cmd->add_option("--tile", tile_copies, "replicate the mesh N times on a grid before building")
-      ->check(CLI::Range(1, 1000000))
-      ->group("");  // hidden: a benchmark aid
+      ->check(CLI::Validator(
+          [](const std::string& v) {
+            const bool ok = !v.empty() && v.find_first_not_of("0123456789") == std::string::npos && v.size() <= 7 &&
+                            std::stoi(v) >= 1 && std::stoi(v) <= 1000000;
+            return ok ? std::string() : "--tile must be a count from 1 to 1000000, got '" + v + "'";
+          },
+          "N"))
+      ->group("");
   return cmd;
 }
 

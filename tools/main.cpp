@@ -40,7 +40,9 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
-    return fail(std::string(e.what()) + " (see 'hlbvh --help')", 2);
+    std::string message = e.what();
+    if (message.rfind(": ", 0) == 0) message.erase(0, 2);  // a hidden option's empty name
+    return fail(message + " (see 'hlbvh --help')", 2);
   }
 
   try {
