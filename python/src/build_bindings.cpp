@@ -192,8 +192,8 @@ triangle gives an empty tree (0 nodes).
 
 Raises:
     TypeError: an argument that is not an array, a wrong dtype, an unknown option.
-    ValueError: a wrong shape; a negative face index (naming the row, e.g. "faces[7] = (0, -1, 2):
-        negative vertex index").
+    ValueError: a wrong shape; hlbvh.InvalidInput (a ValueError) for a negative face index (naming
+        the row, e.g. "faces[7] = (0, -1, 2): negative vertex index").
     hlbvh.InvalidInput (a ValueError): a vertex index out of range, naming the triangle.
     hlbvh.InvalidOption (a ValueError): an option value that cannot be honoured, or the CUDA
         backend where it is not available.

@@ -441,7 +441,10 @@ Args:
         tree's kind is 'file' and queries need vertices= (and faces=).
 
 Raises:
-    hlbvh.InvalidInput: not an hlbvh file, another version, or truncated.
+    hlbvh.InvalidInput: a missing file or one that is not an hlbvh file, another version or node
+        size, a wrong size (truncated, or trailing bytes), or a tree that breaks the layout of
+        docs/FORMAT.md (not depth-first preorder, leaves not tiling prim_order, a primitive index
+        not below input_primitives).
 )doc");
 
   nb::class_<PyDeviceBvh>(m, "DeviceBvh", R"doc(A tree in CUDA memory, from hlbvh.build() over CUDA arrays.
