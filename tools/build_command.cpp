@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "hlbvh/build.hpp"
 #include "hlbvh/errors.hpp"
@@ -113,9 +114,7 @@ Options options_from(const BuildArgs& args) {
 CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
   CLI::App* cmd = app.add_subcommand("build", "Build a BVH over a mesh file and report its stats");
   cmd->add_option("MESH", args.mesh, "mesh file (PLY, OBJ, STL, glTF, ...)")->required();
-  cmd->add_option("--out", args.out, "save the BVH to this file (docs/FORMAT.md)")
-      ->check(CLI::Validator([](const std::string& s) { return s.empty() ? std::string("an empty path") : std::string(); },
-                             "PATH"));
+  cmd->add_option("--out", args.out, "save the BVH to this file (docs/FORMAT.md)")->check(kNonEmptyPath);
   cmd->add_flag("--json", args.json, "print one JSON object instead of the table");
   cmd->add_option("--builder", args.builder, "hlbvh, or sweep (the full-sweep SAH reference)")
       ->check(CLI::IsMember({"hlbvh", "sweep"}))
@@ -146,14 +145,12 @@ CLI::App* add_build_command(CLI::App& app, BuildArgs& args) {
                                 "bottom ranges of 2 to this many primitives built by merging (0 off, at most 32)");
   cmd->add_flag("--cubic-cells", args.cubic_cells,
                 "cubic Morton cells on every axis (no stretch along an axis where the primitives are long)");
-  // Hidden (a benchmark aid); CLI11 leaves a hidden option's name out of a range error, so the
-  // check names it.
+  // Hidden (a benchmark aid). CLI11 leaves a hidden option's name out of its errors, so the range
+  // check's message names it.
   cmd->add_option("--tile", tile_copies, "replicate the mesh N times on a grid before building")
       ->check(CLI::Validator(
-          [](const std::string& v) {
-            const bool ok = !v.empty() && v.find_first_not_of("0123456789") == std::string::npos && v.size() <= 7 &&
-                            std::stoi(v) >= 1 && std::stoi(v) <= 1000000;
-            return ok ? std::string() : "--tile must be a count from 1 to 1000000, got '" + v + "'";
+          [range = CLI::Range(1, 1000000)](std::string& v) {
+            return range(v).empty() ? std::string() : "--tile must be a count from 1 to 1000000, got '" + v + "'";
           },
           "N"))
       ->group("");

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "hlbvh/build.hpp"
 #include "hlbvh/errors.hpp"
 #include "hlbvh/mesh_io.hpp"
@@ -36,10 +37,7 @@ CLI::App* add_render_command(CLI::App& app, RenderArgs& args) {
   CLI::App* cmd =
       app.add_subcommand("render", "Render a mesh through its BVH: shading and a heat map of nodes visited");
   cmd->add_option("MESH", args.mesh, "mesh file (PLY, OBJ, STL, glTF, ...)")->required();
-  cmd->add_option("--out", args.out, "PNG file to write")
-      ->required()
-      ->check(CLI::Validator([](const std::string& s) { return s.empty() ? std::string("an empty path") : std::string(); },
-                             "PATH"));
+  cmd->add_option("--out", args.out, "PNG file to write")->required()->check(kNonEmptyPath);
   cmd->add_option("--width", args.width, "width of one view in pixels")
       ->check(CLI::Range(1, 16384))
       ->capture_default_str();

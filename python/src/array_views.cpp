@@ -44,7 +44,6 @@ InArray as_ndarray(nb::handle obj, const char* name, const char* expected, nb::o
   }
   // An array that DLPack cannot export (object, string, structured or byte-swapped dtypes) is
   // named with its dtype, which is what the caller has to change.
-  PyErr_Clear();  // what a failed DLPack export may have left set
   std::string got = py_type_name(obj);
   if (nb::hasattr(obj, "dtype")) {
     const nb::object dtype = obj.attr("dtype");

@@ -85,7 +85,8 @@ bool mul_add(std::uint64_t a, std::uint64_t b, std::uint64_t c, std::uint64_t& o
 /// depth-first preorder from the root (every node visited once, at its own index, so every link
 /// is in range and every walk ends), leaves tiling prim_order in that order, and primitive
 /// indices below the input count. A corrupt file otherwise sends a query out of bounds or into
-/// a loop. One pass over the nodes.
+/// a loop. One pass over the nodes. Not validate()'s walk: that one keeps a byte per input
+/// primitive, a count a hostile header sets (up to 2^64), and needs the primitives' boxes.
 void check_layout(const Bvh& bvh, std::uint64_t input_primitives, const std::string& where) {
   auto bad = [&](const std::string& what) { throw InvalidInput(where + " is not a valid BVH: " + what); };
   const std::size_t n = bvh.nodes.size();
