@@ -150,6 +150,7 @@ int run(const Args& args) {
   for (const std::string& path : meshes) {
     fmt::print(stderr, "hlbvh_bench: {}\n", path);
     const Mesh mesh = load_mesh(path);
+    for (const std::string& w : mesh.warnings) fmt::print(stderr, "hlbvh_bench: warning: '{}': {}\n", path, w);
     MeshResult m;
     m.path = path;
     m.name = fs::path(path).filename().string();

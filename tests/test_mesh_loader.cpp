@@ -255,6 +255,122 @@ TEST_F(MeshLoader, BinaryPlyCutInsideItsDataIsTruncated) {
   }
 }
 
+// The PLY body is walked as the header describes it before assimp reads it, which padded a
+// short ASCII body with copies of earlier values (a 160-byte file loaded as a million
+// triangles) and allocated whatever a binary list's count said.
+std::string ply_header(const std::string& format, int vertices, int faces, const std::string& face_props,
+                       const std::string& comment = "") {
+  return "ply\nformat " + format + " 1.0\n" + comment + "element vertex " + std::to_string(vertices) +
+         "\nproperty float x\nproperty float y\nproperty float z\nelement face " + std::to_string(faces) + "\n" +
+         face_props + "end_header\n";
+}
+const std::string kFaceList = "property list uchar int vertex_indices\n";
+
+// Four vertices and two faces, each face a uchar count and three ints; with `texcoords`, an
+// empty second list after each face's indices.
+std::string binary_quad_body(bool texcoords = false) {
+  std::string b;
+  const float v[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0};
+  b.append(reinterpret_cast<const char*>(v), sizeof v);
+  const std::int32_t faces[2][3] = {{0, 1, 2}, {1, 3, 2}};
+  for (const auto& f : faces) {
+    b.push_back(3);
+    b.append(reinterpret_cast<const char*>(f), sizeof f);
+    if (texcoords) b.push_back(0);
+  }
+  return b;
+}
+
+TEST_F(MeshLoader, AsciiPlyShorterThanItsHeaderIsTruncated) {
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n";
+  EXPECT_EQ(hlbvh::load_mesh(write("ok.ply", ply_header("ascii", 4, 2, kFaceList) + body)).num_triangles(), 2u);
+  // One face fewer than announced: assimp loaded a third triangle, a copy of the second.
+  std::string msg = invalid_input_message(
+      [&] { (void)hlbvh::load_mesh(write("short.ply", ply_header("ascii", 4, 3, kFaceList) + body)); });
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("2 of the 3 'face'"), std::string::npos) << msg;
+  // Counts far beyond the body fail at once, without a walk (or assimp's minutes and gigabytes).
+  msg = invalid_input_message(
+      [&] { (void)hlbvh::load_mesh(write("huge.ply", ply_header("ascii", 300000000, 1, kFaceList) + body)); });
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+  EXPECT_TRUE(one_line(msg)) << msg;
+  // A list length that is not a count.
+  msg = invalid_input_message([&] {
+    (void)hlbvh::load_mesh(write("neg.ply", ply_header("ascii", 4, 2, kFaceList) + "0 0 0\n1 0 0\n0 1 0\n1 1 0\n-3 0 1 2\n3 1 3 2\n"));
+  });
+  EXPECT_NE(msg.find("not a count"), std::string::npos) << msg;
+}
+
+TEST_F(MeshLoader, BinaryPlyListLengthsAreCheckedAgainstTheFile) {
+  const std::string head = ply_header("binary_little_endian", 4, 2, kFaceList);
+  EXPECT_EQ(hlbvh::load_mesh(write("ok.ply", head + binary_quad_body())).num_triangles(), 2u);
+  // A length of 2^31 - 1 in a 100-byte file: assimp allocated 16 GB before it gave up.
+  const std::string wide = ply_header("binary_little_endian", 4, 1, "property list int int vertex_indices\n");
+  std::string body = binary_quad_body().substr(0, 48);
+  const std::int32_t face[4] = {0x7fffffff, 0, 1, 2};
+  body.append(reinterpret_cast<const char*>(face), sizeof face);
+  std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(write("long.ply", wide + body)); });
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+  // A negative length.
+  body = binary_quad_body().substr(0, 48);
+  const std::int32_t negative[4] = {-5, 0, 1, 2};
+  body.append(reinterpret_cast<const char*>(negative), sizeof negative);
+  msg = invalid_input_message([&] { (void)hlbvh::load_mesh(write("neg.ply", wide + body)); });
+  EXPECT_NE(msg.find("negative list length"), std::string::npos) << msg;
+  // A second list per face (texture coordinates, empty here) is data, not missing indices.
+  const std::string two_lists =
+      ply_header("binary_little_endian", 4, 2, kFaceList + "property list uchar float texcoord\n");
+  EXPECT_EQ(hlbvh::load_mesh(write("uv.ply", two_lists + binary_quad_body(true))).num_triangles(), 2u);
+}
+
+TEST_F(MeshLoader, PlyHeaderEndsOnlyAtAnEndHeaderLine) {
+  // "end_header" inside a comment does not end the header: the truncated body is still found.
+  const std::string head =
+      ply_header("binary_little_endian", 4, 2, kFaceList, "comment end_header inside a comment\n");
+  EXPECT_EQ(hlbvh::load_mesh(write("ok.ply", head + binary_quad_body())).num_triangles(), 2u);
+  const std::string msg =
+      invalid_input_message([&] { (void)hlbvh::load_mesh(write("cut.ply", head + binary_quad_body().substr(0, 60))); });
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+}
+
+TEST_F(MeshLoader, PlyVertexWithoutZIsAnError) {
+  const std::string p = write("xy.ply",
+                              "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                              "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                              "0 0\n1 0\n0 1\n3 0 1 2\n");
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
+  EXPECT_NE(msg.find("no 'z' property"), std::string::npos) << msg;
+}
+
+// What assimp's readers drop with only a log message (a glTF face with an out-of-range index,
+// an STL facet's fourth vertex) is reported in Mesh::warnings; a clean file has none.
+TEST_F(MeshLoader, FacesTheReaderDropsAreReported) {
+  EXPECT_TRUE(hlbvh::load_mesh(hlbvh::test::shipped_scene("bunny.ply")).warnings.empty());
+  const hlbvh::Mesh stl = hlbvh::load_mesh(
+      write("quad.stl", "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+                        "vertex 1 1 0\nendloop\nendfacet\nendsolid t\n"));
+  EXPECT_EQ(stl.num_triangles(), 1u);
+  ASSERT_FALSE(stl.warnings.empty());
+  EXPECT_NE(stl.warnings[0].find("more than 3 vertices"), std::string::npos) << stl.warnings[0];
+  // 4 vertices, faces (0, 1, 7) and (1, 3, 2): the first is dropped by the glTF reader.
+  const std::string gltf = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+    "meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1,"mode":4}]}],
+    "buffers":[{"byteLength":72,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAACAPwAAgD8AAAAAAAAAAAEAAAAHAAAAAQAAAAMAAAACAAAA"}],
+    "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":24}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                 {"bufferView":1,"componentType":5125,"count":6,"type":"SCALAR"}]})";
+  const hlbvh::Mesh g = hlbvh::load_mesh(write("drop.gltf", gltf));
+  EXPECT_EQ(g.num_triangles(), 1u);
+  ASSERT_FALSE(g.warnings.empty());
+  EXPECT_NE(g.warnings[0].find("dropped"), std::string::npos) << g.warnings[0];
+}
+
+TEST_F(MeshLoader, APathWithANulByteIsAnError) {
+  const std::string p = write("t.obj", "v 0 0 0\nv 2 0 0\nv 0 3 0\nf 1 2 3\n");
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p + std::string(1, '\0') + "x"); });
+  EXPECT_NE(msg.find("NUL"), std::string::npos) << msg;
+}
+
 TEST_F(MeshLoader, PlyIndexOutOfRangeNamesMeshAndFace) {
   const std::string p =
       write("bad.ply",

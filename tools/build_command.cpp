@@ -16,6 +16,7 @@
 #include "hlbvh/errors.hpp"
 #include "hlbvh/file.hpp"
 #include "hlbvh/mesh_io.hpp"
+#include "mesh_file.hpp"
 #include "report.hpp"
 
 namespace hlbvh::cli {
@@ -163,7 +164,7 @@ int run_build(const BuildArgs& args) {
   check_options(options);  // before the load, which can take seconds
 
   const auto t0 = Clock::now();
-  Mesh mesh = load_mesh(args.mesh);
+  Mesh mesh = load_mesh_reporting(args.mesh);
   if (tile_copies > 1) mesh = tile_mesh(mesh, tile_copies);
   const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 

@@ -14,6 +14,7 @@
 #include "hlbvh/build.hpp"
 #include "hlbvh/errors.hpp"
 #include "hlbvh/mesh_io.hpp"
+#include "mesh_file.hpp"
 #include "image.hpp"
 #include "renderer.hpp"
 
@@ -63,7 +64,7 @@ int run_render(const RenderArgs& args) {
   if (!args.look.empty()) s.look = parse_point(args.look, "--look");
   s.threads = args.threads;
 
-  const Mesh mesh = load_mesh(args.mesh);
+  const Mesh mesh = load_mesh_reporting(args.mesh);
   Options options;
   options.threads = args.threads;
   const auto t0 = Clock::now();

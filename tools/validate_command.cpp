@@ -7,6 +7,7 @@
 #include "commands.hpp"
 #include "hlbvh/file.hpp"
 #include "hlbvh/mesh_io.hpp"
+#include "mesh_file.hpp"
 #include "hlbvh/validate.hpp"
 
 namespace hlbvh::cli {
@@ -20,7 +21,7 @@ CLI::App* add_validate_command(CLI::App& app, ValidateArgs& args) {
 
 int run_validate(const ValidateArgs& args) {
   const Bvh bvh = load_bvh(args.bvh_file);
-  const Mesh mesh = load_mesh(args.mesh);
+  const Mesh mesh = load_mesh_reporting(args.mesh);
   // The header records the input size; a mismatch means another mesh, whatever the tree holds.
   if (bvh.input_primitives != mesh.num_triangles()) {
     fmt::print("invalid: the BVH was built over {} primitives, the mesh has {} triangles\n",

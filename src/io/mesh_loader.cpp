@@ -1,19 +1,22 @@
 // Loading triangle meshes through assimp: every mesh of the scene merged into one indexed mesh.
 #include "hlbvh/mesh_io.hpp"
 
+#include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
+#include <assimp/LogStream.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <limits>
-#include <sstream>
+#include <mutex>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include "hlbvh/errors.hpp"
+#include "ply_check.hpp"
 
 namespace hlbvh {
 
@@ -37,6 +40,54 @@ std::string mesh_name(const aiMesh& m, unsigned index) {
   if (m.mName.length > 0) name += " ('" + std::string(m.mName.C_Str()) + "')";
   return name;
 }
+
+/// What assimp's readers log while one file loads, warnings and errors, as one-line messages:
+/// the only word of what they leave out (the glTF reader drops faces with out-of-range indices
+/// and the STL reader a facet's fourth vertex, and both load what is left). assimp's logger is
+/// process-wide, so loads take turns while this is attached; an application's own logger is
+/// kept, and gets the messages too.
+class ReaderMessages : public Assimp::LogStream {
+ public:
+  static constexpr std::size_t kMaxMessages = 20;
+
+  ReaderMessages() : lock_(mutex()), created_(Assimp::DefaultLogger::isNullLogger()) {
+    if (created_) Assimp::DefaultLogger::create("", Assimp::Logger::NORMAL, 0);
+    Assimp::DefaultLogger::get()->attachStream(this, kSeverity);
+  }
+  ~ReaderMessages() override {
+    Assimp::DefaultLogger::get()->detachStream(this, kSeverity);  // gives the stream back, undeleted
+    if (created_) Assimp::DefaultLogger::kill();
+  }
+  ReaderMessages(const ReaderMessages&) = delete;
+  ReaderMessages& operator=(const ReaderMessages&) = delete;
+
+  /// Messages come as "Warn,  T0: text\n": kept as "text", each once.
+  void write(const char* message) override {
+    std::string m = one_line(message);
+    for (const char* level : {"Warn,", "Error,"})
+      if (m.rfind(level, 0) == 0) m.erase(0, std::char_traits<char>::length(level));
+    m.erase(0, m.find_first_not_of(' '));
+    if (m.size() > 1 && m[0] == 'T') {
+      const std::size_t colon = m.find(": ");
+      if (colon != std::string::npos && m.find_first_not_of("0123456789", 1) == colon) m.erase(0, colon + 2);
+    }
+    if (m.empty() || messages_.size() >= kMaxMessages) return;
+    for (const std::string& seen : messages_)
+      if (seen == m) return;
+    messages_.push_back(m);
+  }
+  std::vector<std::string> take() { return std::move(messages_); }
+
+ private:
+  static constexpr unsigned kSeverity = Assimp::Logger::Warn | Assimp::Logger::Err;
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  bool created_;
+  std::vector<std::string> messages_;
+};
 
 void check_face_indices(const std::string& path, const aiMesh& mesh, unsigned m, unsigned f) {
   const aiFace& face = mesh.mFaces[f];
@@ -67,86 +118,12 @@ void check_indices(const std::string& path, const aiScene& scene) {
   }
 }
 
-/// Bytes of a PLY scalar type, 0 for an unknown one.
-std::uint64_t ply_type_bytes(const std::string& t) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-  if (t == "double" || t == "float64") return 8;
-  return 0;
-}
-
-/// The fewest bytes the elements of a binary PLY header need: every scalar property, and every
-/// list's count, plus three indices for a face list (fewer make no triangle). An unknown type
-/// gives 0 (no claim). Saturates instead of overflowing on hostile counts.
-std::uint64_t ply_min_body_bytes(const std::string& header) {
-  std::istringstream lines(header);
-  std::string line;
-  std::uint64_t total = 0, count = 0, per = 0;
-  bool face = false;
-  auto close = [&] {
-    const std::uint64_t add = per == 0 ? 0 : (count > UINT64_MAX / per ? UINT64_MAX : count * per);
-    total = add > UINT64_MAX - total ? UINT64_MAX : total + add;
-    per = 0;
-  };
-  while (std::getline(lines, line)) {
-    std::istringstream w(line);
-    std::string key, a, b;
-    w >> key;
-    if (key == "element") {
-      close();
-      w >> a >> count;
-      if (!w) return 0;
-      face = a == "face";
-    } else if (key == "property") {
-      w >> a;
-      if (a == "list") {
-        w >> a >> b;
-        const std::uint64_t n = ply_type_bytes(a), i = ply_type_bytes(b);
-        if (n == 0 || i == 0) return 0;
-        per += n + (face ? 3 * i : 0);
-      } else {
-        const std::uint64_t n = ply_type_bytes(a);
-        if (n == 0) return 0;
-        per += n;
-      }
-    }
-  }
-  close();
-  return total;
-}
-
-/// A PLY file's header must end (assimp 5.2's PLY reader loops forever on a header cut off
-/// before `end_header`), and a binary file must hold at least what its header announces (cut
-/// short, assimp read past its data and reported garbage indices): checked on the file's first
-/// bytes and its size before assimp sees it.
-void check_ply_header(const std::string& path) {
-  constexpr std::size_t kMaxHeader = std::size_t{1} << 20;  // far more than any real header
-  std::ifstream in(path, std::ios::binary);
-  std::string head(kMaxHeader, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<std::size_t>(in.gcount()));
-  if (head.rfind("ply\n", 0) != 0 && head.rfind("ply\r", 0) != 0) return;  // not a PLY file
-  const std::size_t end = head.find("end_header");
-  if (end == std::string::npos) {
-    fail(path, head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
-                                        : "PLY header has no end_header line in its first 1 MiB");
-  }
-  const std::string header = head.substr(0, end);
-  if (header.find("format binary_") == std::string::npos) return;  // ASCII: assimp reports a short file itself
-  const std::size_t body = head.find('\n', end);
-  if (body == std::string::npos) return;
-  std::error_code ec;
-  const std::uint64_t size = std::filesystem::file_size(path, ec);
-  const std::uint64_t need = ply_min_body_bytes(header);
-  if (!ec && size - (body + 1) < need)
-    fail(path, "truncated: its PLY header announces at least " + std::to_string(need) + " bytes of data, the file has " +
-                   std::to_string(size - (body + 1)));
-}
-
 }  // namespace
 
 Mesh load_mesh(const std::string& path) {
+  // The file functions stop at a NUL, so "a\0b" would name the file "a".
+  if (path.find('\0') != std::string::npos)
+    throw InvalidInput("cannot open '" + path.substr(0, path.find('\0')) + "...': the path holds a NUL byte");
   // Checked up front: assimp reports a missing file and an unreadable one alike.
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
@@ -157,12 +134,20 @@ Mesh load_mesh(const std::string& path) {
     throw InvalidInput("cannot open '" + path + "': is a directory");
   }
 
-  check_ply_header(path);
+  io::check_ply(path);
 
   Assimp::Importer importer;
   // Parse without post-processing first, so bad face indices are reported by this loader (naming
-  // mesh and face) before Triangulate or PreTransformVertices could read through them.
-  const aiScene* raw = importer.ReadFile(path, 0);
+  // mesh and face) before Triangulate or PreTransformVertices could read through them. The
+  // reader's messages only: the post-processing's validation warns of what is harmless
+  // (unreferenced vertices), and fails on what is not.
+  std::vector<std::string> warnings;
+  const aiScene* raw = nullptr;
+  {
+    ReaderMessages messages;
+    raw = importer.ReadFile(path, 0);
+    warnings = messages.take();
+  }
   if (raw == nullptr) {
     fail(path, "not a mesh file or cannot parse it (" + one_line(importer.GetErrorString()) + ")");
   }
@@ -197,6 +182,7 @@ Mesh load_mesh(const std::string& path) {
   }
 
   Mesh out;
+  for (std::string& w : warnings) out.warnings.push_back("assimp: " + w);
   out.vertices.resize(total_vertices * 3);
   out.indices.resize(total_triangles * 3);
   float* vdst = out.vertices.data();

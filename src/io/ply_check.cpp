@@ -1,0 +1,303 @@
+#include "ply_check.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "hlbvh/errors.hpp"
+
+namespace hlbvh::io {
+
+namespace {
+
+[[noreturn]] void fail(const std::string& path, const std::string& what) {
+  throw InvalidInput("cannot load '" + path + "': " + what);
+}
+
+struct ScalarType {
+  std::uint32_t bytes = 0;
+  bool is_signed = false;
+  bool integer = false;
+};
+
+std::optional<ScalarType> scalar_type(const std::string& t) {
+  if (t == "char" || t == "int8") return ScalarType{1, true, true};
+  if (t == "uchar" || t == "uint8") return ScalarType{1, false, true};
+  if (t == "short" || t == "int16") return ScalarType{2, true, true};
+  if (t == "ushort" || t == "uint16") return ScalarType{2, false, true};
+  if (t == "int" || t == "int32") return ScalarType{4, true, true};
+  if (t == "uint" || t == "uint32") return ScalarType{4, false, true};
+  if (t == "float" || t == "float32") return ScalarType{4, true, false};
+  if (t == "double" || t == "float64") return ScalarType{8, true, false};
+  return std::nullopt;
+}
+
+struct Property {
+  std::string name;
+  bool list = false;
+  ScalarType count;  // a list's length
+  ScalarType item;   // a scalar property's type, or a list's items'
+};
+
+struct Element {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<Property> props;
+};
+
+enum class Format { kAscii, kLittle, kBig };
+
+struct Header {
+  Format format = Format::kAscii;
+  std::vector<Element> elements;
+  std::uint64_t body = 0;  // offset of the body's first byte
+};
+
+std::uint64_t saturating_mul(std::uint64_t a, std::uint64_t b) {
+  return b != 0 && a > UINT64_MAX / b ? UINT64_MAX : a * b;
+}
+std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) { return b > UINT64_MAX - a ? UINT64_MAX : a + b; }
+
+/// The header, or nothing when the file is not a PLY file.
+std::optional<Header> read_header(const std::string& path) {
+  constexpr std::size_t kMaxHeader = std::size_t{1} << 20;  // far more than any real header
+  std::ifstream in(path, std::ios::binary);
+  std::string head(kMaxHeader, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.rfind("ply\n", 0) != 0 && head.rfind("ply\r", 0) != 0) return std::nullopt;
+
+  Header h;
+  bool has_format = false;
+  std::size_t pos = 0;
+  while (true) {
+    const std::size_t nl = head.find('\n', pos);
+    if (nl == std::string::npos) {
+      fail(path, head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
+                                          : "PLY header has no end_header line in its first 1 MiB");
+    }
+    std::istringstream words(head.substr(pos, nl - pos));
+    pos = nl + 1;
+    std::string key;
+    words >> key;
+    if (key == "end_header") break;  // the whole line's first word: not inside a comment
+    if (key == "format") {
+      std::string f;
+      words >> f;
+      if (f == "ascii")
+        h.format = Format::kAscii;
+      else if (f == "binary_little_endian")
+        h.format = Format::kLittle;
+      else if (f == "binary_big_endian")
+        h.format = Format::kBig;
+      else
+        fail(path, "unknown PLY format '" + f + "'");
+      has_format = true;
+    } else if (key == "element") {
+      Element e;
+      std::string count;
+      words >> e.name >> count;
+      char* end = nullptr;
+      e.count = std::strtoull(count.c_str(), &end, 10);
+      if (count.empty() || count[0] == '-' || *end != '\0')
+        fail(path, "PLY element '" + e.name + "' has no count");
+      h.elements.push_back(e);
+    } else if (key == "property") {
+      if (h.elements.empty()) fail(path, "PLY property before any element");
+      Property p;
+      std::string type;
+      words >> type;
+      if (type == "list") {
+        std::string count_type, item_type;
+        words >> count_type >> item_type >> p.name;
+        const auto c = scalar_type(count_type);
+        const auto i = scalar_type(item_type);
+        if (!c || !c->integer) fail(path, "PLY list length type '" + count_type + "' is not an integer type");
+        if (!i) fail(path, "unknown PLY property type '" + item_type + "'");
+        p.list = true;
+        p.count = *c;
+        p.item = *i;
+      } else {
+        words >> p.name;
+        const auto t = scalar_type(type);
+        if (!t) fail(path, "unknown PLY property type '" + type + "'");
+        p.item = *t;
+      }
+      h.elements.back().props.push_back(p);
+    }
+  }
+  if (!has_format) fail(path, "PLY header has no format line");
+  h.body = pos;
+  for (const Element& e : h.elements) {
+    if (e.count > 0 && e.props.empty())
+      fail(path, "PLY element '" + e.name + "' has instances but no properties");
+    if (e.name != "vertex") continue;
+    for (const char* axis : {"x", "y", "z"}) {
+      const bool found = std::any_of(e.props.begin(), e.props.end(),
+                                     [&](const Property& p) { return !p.list && p.name == axis; });
+      if (!found) fail(path, std::string("PLY vertex element has no '") + axis + "' property");
+    }
+  }
+  return h;
+}
+
+/// The body of the file from an offset, read through a buffer: bytes skipped or read in order,
+/// never past the end.
+class BodyReader {
+ public:
+  BodyReader(const std::string& path, std::uint64_t offset, std::uint64_t file_size)
+      : in_(path, std::ios::binary), left_(file_size > offset ? file_size - offset : 0), buf_(1u << 16) {
+    in_.seekg(static_cast<std::streamoff>(offset));
+  }
+
+  /// Skips n bytes; false when fewer are left.
+  bool skip(std::uint64_t n) {
+    const std::uint64_t buffered = len_ - pos_;
+    if (n <= buffered) {
+      pos_ += n;
+      return true;
+    }
+    n -= buffered;
+    pos_ = len_;
+    if (n > left_) return false;
+    left_ -= n;
+    in_.seekg(static_cast<std::streamoff>(n), std::ios::cur);
+    return true;
+  }
+
+  /// The next byte, or -1 at the end.
+  int get() {
+    if (pos_ == len_ && !fill()) return -1;
+    return static_cast<unsigned char>(buf_[pos_++]);
+  }
+
+ private:
+  bool fill() {
+    if (left_ == 0) return false;
+    const auto want = static_cast<std::streamsize>(std::min<std::uint64_t>(left_, buf_.size()));
+    in_.read(buf_.data(), want);
+    const auto got = static_cast<std::uint64_t>(in_.gcount());
+    if (got == 0) return false;
+    left_ -= got;
+    len_ = got;
+    pos_ = 0;
+    return true;
+  }
+
+  std::ifstream in_;
+  std::uint64_t left_;  // bytes of the file after the buffer's
+  std::vector<char> buf_;
+  std::uint64_t pos_ = 0, len_ = 0;
+};
+
+[[noreturn]] void truncated(const std::string& path, const Element& e, std::uint64_t done) {
+  fail(path, "truncated: the file ends after " + std::to_string(done) + " of the " + std::to_string(e.count) + " '" +
+                 e.name + "' elements its PLY header announces");
+}
+
+/// A list's length in a binary body; false at the end of the file.
+bool read_length(BodyReader& body, const ScalarType& t, bool big_endian, std::int64_t& length) {
+  std::uint64_t v = 0;
+  for (std::uint32_t k = 0; k < t.bytes; ++k) {
+    const int c = body.get();
+    if (c < 0) return false;
+    const std::uint32_t shift = 8 * (big_endian ? t.bytes - 1 - k : k);
+    v |= static_cast<std::uint64_t>(c) << shift;
+  }
+  if (t.is_signed && t.bytes < 8 && (v >> (8 * t.bytes - 1)) != 0)  // sign-extend
+    v |= ~std::uint64_t{0} << (8 * t.bytes);
+  length = t.is_signed ? static_cast<std::int64_t>(v) : static_cast<std::int64_t>(v & 0xffffffffu);
+  return true;
+}
+
+void walk_binary(const std::string& path, const Header& h, BodyReader& body) {
+  const bool big = h.format == Format::kBig;
+  for (const Element& e : h.elements) {
+    const bool scalars_only =
+        std::none_of(e.props.begin(), e.props.end(), [](const Property& p) { return p.list; });
+    if (scalars_only) {
+      std::uint64_t per = 0;
+      for (const Property& p : e.props) per += p.item.bytes;
+      if (!body.skip(saturating_mul(e.count, per))) truncated(path, e, 0);
+      continue;
+    }
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      for (const Property& p : e.props) {
+        if (!p.list) {
+          if (!body.skip(p.item.bytes)) truncated(path, e, i);
+          continue;
+        }
+        std::int64_t n = 0;
+        if (!read_length(body, p.count, big, n)) truncated(path, e, i);
+        if (n < 0)
+          fail(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a negative list length (" +
+                         std::to_string(n) + ")");
+        if (!body.skip(static_cast<std::uint64_t>(n) * p.item.bytes)) truncated(path, e, i);
+      }
+    }
+  }
+}
+
+/// Reads the next whitespace-separated word of an ASCII body into `word`; false at the end.
+bool next_word(BodyReader& body, std::string& word) {
+  int c = body.get();
+  while (c >= 0 && c <= ' ') c = body.get();
+  if (c < 0) return false;
+  word.clear();
+  while (c > ' ') {
+    word.push_back(static_cast<char>(c));
+    c = body.get();
+  }
+  return true;
+}
+
+void walk_ascii(const std::string& path, const Header& h, BodyReader& body, std::uint64_t body_bytes) {
+  // Every property needs a word (a list at least its length) and a separator: a body too short
+  // for the header's counts fails here at once, however large those counts.
+  std::uint64_t words = 0;
+  for (const Element& e : h.elements) words = saturating_add(words, saturating_mul(e.count, e.props.size()));
+  if (words > 0 && saturating_mul(words, 2) - 1 > body_bytes)
+    fail(path, "truncated: its PLY header announces at least " + std::to_string(words) +
+                   " values and the file holds " + std::to_string(body_bytes) + " bytes of data");
+  std::string word;
+  for (const Element& e : h.elements) {
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      for (const Property& p : e.props) {
+        if (!next_word(body, word)) truncated(path, e, i);
+        if (!p.list) continue;
+        char* end = nullptr;
+        const double n = std::strtod(word.c_str(), &end);
+        if (*end != '\0' || !(n >= 0 && n < 0x1p53 && n == std::floor(n)))
+          fail(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a list length '" + word +
+                         "' that is not a count");
+        for (auto k = static_cast<std::uint64_t>(n); k > 0; --k)
+          if (!next_word(body, word)) truncated(path, e, i);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void check_ply(const std::string& path) {
+  const std::optional<Header> h = read_header(path);
+  if (!h) return;
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(path, ec);
+  if (ec) return;  // not a regular file: assimp reports what it can
+  BodyReader body(path, h->body, size);
+  if (h->format == Format::kAscii)
+    walk_ascii(path, *h, body, size > h->body ? size - h->body : 0);
+  else
+    walk_binary(path, *h, body);
+}
+
+}  // namespace hlbvh::io
