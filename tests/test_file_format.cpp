@@ -163,6 +163,16 @@ TEST_F(FileFormat, RejectsTreesThatBreakTheLayout) {
   EXPECT_NO_THROW((void)hlbvh::load_bvh(path("ok.bvh")));
 }
 
+// fopen stops at a NUL: "a.bvh\0x" wrote and read "a.bvh".
+TEST_F(FileFormat, APathWithANulByteIsAnError) {
+  const std::string nul = path("a.bvh") + std::string(1, '\0') + "x";
+  EXPECT_THROW(hlbvh::save_bvh(small_bvh(), nul), hlbvh::InvalidInput);
+  EXPECT_FALSE(std::filesystem::exists(path("a.bvh")));
+  hlbvh::save_bvh(small_bvh(), path("a.bvh"));
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_bvh(nul); });
+  EXPECT_NE(msg.find("NUL"), std::string::npos) << msg;
+}
+
 TEST_F(FileFormat, EmptyBvhIsJustTheHeader) {
   hlbvh::Bvh empty;
   empty.input_primitives = 7;

@@ -33,7 +33,9 @@ std::string fspath(nb::handle path) {
     throw nb::type_error(("path must be a str or os.PathLike of str, got " +
                           nb::cast<std::string>(path.type().attr("__qualname__")))
                              .c_str());
-  return nb::cast<std::string>(p);
+  std::string s = nb::cast<std::string>(p);
+  if (s.find('\0') != std::string::npos) throw nb::value_error("embedded null byte in path");  // as open() says
+  return s;
 }
 
 const char* kind_name(Kind k) {

@@ -117,6 +117,12 @@ def test_load_rejects_bad_files(mesh, tmp_path):
         hlbvh.load(bytes(good))
     with pytest.raises(TypeError, match="faces given without vertices"):
         hlbvh.load(good, None, f)
+    # a NUL would end the path where the C library reads it: "good.bvh\0x" loaded good.bvh
+    with pytest.raises(ValueError, match="null byte"):
+        hlbvh.load(str(good) + "\0x")
+    with pytest.raises(ValueError, match="null byte"):
+        hlbvh.build(v, f).save(str(tmp_path / "nul.bvh") + "\0x")
+    assert not (tmp_path / "nul.bvh").exists()
 
 
 def test_validate_reports_a_wrong_mesh(mesh):
