@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +36,33 @@ TEST(Render, ACameraWithoutADirectionIsAnError) {
   const render::Point p = {1, 2, 3};
   EXPECT_THROW((void)render::fit_camera({0, 0, 0}, {1, 1, 1}, 8, 8, p, p), InvalidOption);
   EXPECT_NO_THROW((void)render::fit_camera({0, 0, 0}, {1, 1, 1}, 8, 8, p, render::Point{0, 0, 0}));
+}
+
+// A scene past ~1e19 overflowed the squares of the camera's fit and of the rays' frame in
+// float: the eye went to infinity and the image was blank. A scene at the top of float range
+// has no camera in float range: an error, not a blank image.
+TEST(Render, AHugeSceneIsSeenAndShadedAndOneBeyondFloatRangeIsAnError) {
+  const float v[9] = {0, 0, 0, 1e20f, 0, 0, 0, 1e20f, 0};
+  const TriangleMeshView tri{v, 3, nullptr, 1};
+  const Bvh bvh = build(tri);
+  render::RenderSettings settings;
+  settings.width = 32;
+  settings.height = 32;
+  settings.view = render::View::shaded;
+  const render::Rendered r = render::render(bvh, tri, settings);
+  std::size_t hits = 0;
+  std::uint8_t brightest = 0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const Rgb px = r.image.at(x, y);
+      if (px == render::kBackground) continue;
+      ++hits;
+      brightest = std::max(brightest, px.r);
+    }
+  EXPECT_GT(hits, 32u * 32u / 20) << "the fitted camera must see the triangle";
+  EXPECT_GT(brightest, 45) << "lit by the headlight, not black from an overflowed normal";
+  EXPECT_THROW((void)render::fit_camera({0, 0, 0}, {3e38f, 3e38f, 0}, 8, 8, std::nullopt, std::nullopt),
+               InvalidOption);
 }
 
 TEST(Render, PixelsAgreeWithBruteForce) {

@@ -20,7 +20,11 @@ Point cross(const Point& a, const Point& b) {
 float dot(const Point& a, const Point& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 Point normalised(const Point& a) {
   const float len = std::sqrt(dot(a, a));
-  return len > 0 ? Point{a[0] / len, a[1] / len, a[2] / len} : Point{0, 0, 0};
+  if (std::isfinite(len)) return len > 0 ? Point{a[0] / len, a[1] / len, a[2] / len} : Point{0, 0, 0};
+  // The squares overflowed (a scene past ~1e19): scaled by the largest component first.
+  const float m = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+  if (!std::isfinite(m)) return {0, 0, 0};
+  return normalised({a[0] / m, a[1] / m, a[2] / m});
 }
 
 // The camera's frame: forward, right and up of unit length.
@@ -58,14 +62,21 @@ Camera fit_camera(const Point& lo, const Point& hi, int width, int height, const
     return c;
   }
   // The bounding sphere in the narrower of the two fields of view.
-  const Point half = {hi[0] * 0.5f - lo[0] * 0.5f, hi[1] * 0.5f - lo[1] * 0.5f, hi[2] * 0.5f - lo[2] * 0.5f};
-  float radius = std::sqrt(dot(half, half));
-  if (!(radius > 0)) radius = 1.0f;
-  const float tan_v = std::tan(c.fov_deg * kPi / 360.0f);
-  const float tan_min = std::min(tan_v, tan_v * float(width) / float(height));
-  const float dist = radius / std::sin(std::atan(tan_min)) * 1.02f;
+  // In double: the squared extent of a scene past ~1e19 overflows a float, and the camera
+  // went to infinity (a blank image).
+  double r2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double h = double(hi[k]) * 0.5 - double(lo[k]) * 0.5;
+    r2 += h * h;
+  }
+  const double radius = r2 > 0 ? std::sqrt(r2) : 1.0;
+  const double tan_v = std::tan(double(c.fov_deg) * double(kPi) / 360.0);
+  const double tan_min = std::min(tan_v, tan_v * double(width) / double(height));
+  const double dist = radius / std::sin(std::atan(tan_min)) * 1.02;
   const Point dir = normalised({1.0f, 0.7f, 1.4f});  // from the front right, a little above
-  c.eye = {c.look[0] + dir[0] * dist, c.look[1] + dir[1] * dist, c.look[2] + dir[2] * dist};
+  for (int k = 0; k < 3; ++k) c.eye[k] = static_cast<float>(double(c.look[k]) + double(dir[k]) * dist);
+  if (!std::isfinite(c.eye[0]) || !std::isfinite(c.eye[1]) || !std::isfinite(c.eye[2]))
+    throw InvalidOption("the scene is too large for a camera in float range; give --eye and --look");
   return c;
 }
 
@@ -113,7 +124,9 @@ Rgb shade(const TriangleMeshView& mesh, const Ray& ray, const RayHit& hit) {
     return Point{mesh.vertices[3 * v], mesh.vertices[3 * v + 1], mesh.vertices[3 * v + 2]};
   };
   const Point a = vertex(0), b = vertex(1), c = vertex(2);
-  const Point n = normalised(cross(sub(b, a), sub(c, a)));
+  Point n = normalised(cross(sub(b, a), sub(c, a)));
+  if (n[0] == 0 && n[1] == 0 && n[2] == 0)  // the cross product overflowed: from unit edges
+    n = normalised(cross(normalised(sub(b, a)), normalised(sub(c, a))));
   const Point d = {ray.dir[0], ray.dir[1], ray.dir[2]};
   const float lambert = std::abs(dot(n, d));  // headlight, double-sided
   const auto g = static_cast<std::uint8_t>(std::lround(45.0f + 200.0f * lambert));
