@@ -156,6 +156,21 @@ TEST(QueryOverlap, FilteredSeesEveryCandidate) {
   EXPECT_GT(nonempty, 50u);
 }
 
+// A triangle the arrays make invalid after the build (a NaN vertex in what the query reads)
+// overlaps nothing, as rays and closest points never hit it; overlaps reported it from a box
+// it did not check.
+TEST(QueryOverlap, ATriangleMadeInvalidAfterTheBuildOverlapsNothing) {
+  test::Scene s = test::uniform_scene(40, 5);
+  ASSERT_FALSE(s.indexed);
+  const Bvh bvh = build(s.view());
+  const float lo[3] = {-1e30f, -1e30f, -1e30f}, hi[3] = {1e30f, 1e30f, 1e30f};
+  ASSERT_EQ(overlaps(bvh, s.view(), lo, hi, 1).prims.size(), 40u);
+  s.vertices[9 * 7 + 4] = std::numeric_limits<float>::quiet_NaN();  // triangle 7's second vertex
+  const OverlapResult r = overlaps(bvh, s.view(), lo, hi, 1);
+  EXPECT_EQ(r.prims.size(), 39u);
+  EXPECT_EQ(std::count(r.prims.begin(), r.prims.end(), 7u), 0);
+}
+
 TEST(QueryOverlap, EmptyTreeAndErrors) {
   const test::Scene none = test::uniform_scene(0, 1);
   const Bvh empty = build(none.view());

@@ -83,7 +83,9 @@ OverlapResult overlaps(const Bvh& bvh, const TriangleMeshView& mesh, const float
           query::report_bad(&bad, prim);
           return false;
         }
-        src.box(prim, b);
+        // A triangle made invalid since the build (a NaN vertex) overlaps nothing, as rays
+        // and closest points skip it.
+        if (!src.box(prim, b)) return false;
         const float blo[3] = {b.lo.x, b.lo.y, b.lo.z}, bhi[3] = {b.hi.x, b.hi.y, b.hi.z};
         return query::boxes_overlap(blo, bhi, box_lo + 3 * i, box_hi + 3 * i);
       },
