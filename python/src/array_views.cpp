@@ -264,12 +264,26 @@ Faces import_faces(nb::handle obj, const char* name, Where where) {
   return as_copy(std::move(out), a.shape(0));
 }
 
+namespace {
+
+/// A Python number as a double; an int past float range or a complex number is a TypeError
+/// naming the argument, not nanobind's bare std::bad_cast.
+double real_number(nb::handle v, const char* name) {
+  double d = 0;
+  if (nb::try_cast<double>(v, d)) return d;
+  throw nb::type_error((std::string(name) + " must be a real number in float range, got " +
+                        nb::cast<std::string>(nb::repr(v)).substr(0, 40))
+                           .c_str());
+}
+
+}  // namespace
+
 std::vector<float> import_scalars(nb::handle obj, std::size_t count, const char* name) {
   if (nb::isinstance<nb::float_>(obj) || nb::isinstance<nb::int_>(obj))
-    return std::vector<float>(count, static_cast<float>(nb::cast<double>(obj)));
+    return std::vector<float>(count, static_cast<float>(real_number(obj, name)));
   nb::object holder;
   InArray a = as_ndarray(obj, name, "a number or a 1-D float array", holder);
-  if (a.ndim() == 0) return std::vector<float>(count, static_cast<float>(nb::cast<double>(holder.attr("item")())));
+  if (a.ndim() == 0) return std::vector<float>(count, static_cast<float>(real_number(holder.attr("item")(), name)));
   if (a.ndim() != 1 || a.shape(0) != count)
     throw nb::value_error((std::string(name) + " must be a number or have shape (" + std::to_string(count) +
                            ",), got shape " + shape_string(a))

@@ -177,6 +177,11 @@ def test_query_arguments():
         bvh.ray_cast(o, d[:3])
     with pytest.raises(ValueError, match=r"t_max must be a number or have shape \(5,\)"):
         bvh.ray_cast(o, d, t_max=np.ones(4))
+    # numbers that are not floats: a TypeError naming the argument, not a bare std::bad_cast
+    with pytest.raises(TypeError, match="t_max must be a real number"):
+        bvh.ray_cast(o, d, t_max=10**400)
+    with pytest.raises(TypeError, match="t_min must be a real number"):
+        bvh.ray_cast(o, d, t_min=np.array(2 + 1j))
     with pytest.raises(ValueError, match="origins must have shape"):
         bvh.ray_cast(o[:, :2], d)
     with pytest.raises(hlbvh.InvalidInput):
