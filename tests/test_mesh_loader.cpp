@@ -2,12 +2,15 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hlbvh/errors.hpp"
@@ -340,6 +343,63 @@ TEST_F(MeshLoader, PlyVertexWithoutZIsAnError) {
                               "0 0\n1 0\n0 1\n3 0 1 2\n");
   const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(p); });
   EXPECT_NE(msg.find("no 'z' property"), std::string::npos) << msg;
+}
+
+TEST_F(MeshLoader, PlyHeaderVariantsThatAssimpReads) {
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n";
+  std::string head = ply_header("ascii", 4, 2, kFaceList);
+  // The magic in either case, with anything after it on its line, is still checked.
+  for (const std::string magic : {"PLY", "ply  "}) {
+    const std::string short_file = magic + ply_header("ascii", 4, 3, kFaceList).substr(3) + body;
+    const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(write("m.ply", short_file)); });
+    EXPECT_NE(msg.find("truncated"), std::string::npos) << "'" << magic << "': " << msg;
+  }
+  // Lines that end in a lone \r (old Mac files).
+  std::string cr = head + body;
+  std::replace(cr.begin(), cr.end(), '\n', '\r');
+  EXPECT_EQ(hlbvh::load_mesh(write("cr.ply", cr)).num_triangles(), 2u);
+  // An element without properties (count 1), and a double64 coordinate.
+  std::string extra = head;
+  extra.insert(extra.find("end_header"), "element material 1\n");
+  EXPECT_EQ(hlbvh::load_mesh(write("material.ply", extra + body)).num_triangles(), 2u);
+  std::string d64 = head;
+  d64.replace(d64.find("property float z"), 16, "property double64 z");
+  EXPECT_EQ(hlbvh::load_mesh(write("d64.ply", d64 + body)).num_triangles(), 2u);
+  // But 4e8 instances of nothing, which assimp took 9 GB and half a minute to make, are an error.
+  std::string empty_elements = head;
+  empty_elements.insert(empty_elements.find("end_header"), "element material 400000000\n");
+  const std::string msg =
+      invalid_input_message([&] { (void)hlbvh::load_mesh(write("many.ply", empty_elements + body)); });
+  EXPECT_NE(msg.find("without properties"), std::string::npos) << msg;
+}
+
+TEST_F(MeshLoader, TruncationNamesHowManyElementsTheFileHolds) {
+  // 4 vertices announced, 3 and a half present: the message counts the whole ones.
+  const std::string head = ply_header("binary_little_endian", 4, 2, kFaceList);
+  const std::string msg = invalid_input_message(
+      [&] { (void)hlbvh::load_mesh(write("cut.ply", head + binary_quad_body().substr(0, 42))); });
+  EXPECT_NE(msg.find("ends after 3 of the 4 'vertex'"), std::string::npos) << msg;
+}
+
+// Loads on several threads at once, each with its own messages: the reader's warnings went
+// through assimp's process-wide logger, which per-load setup and teardown raced on.
+TEST_F(MeshLoader, ConcurrentLoadsKeepTheirOwnWarnings) {
+  const std::string clean = write("t.obj", "v 0 0 0\nv 2 0 0\nv 0 3 0\nf 1 2 3\n");
+  const std::string noisy =
+      write("quad.stl", "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+                        "vertex 1 1 0\nendloop\nendfacet\nendsolid t\n");
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < 250; ++k) {
+        const bool warn = (t + k) % 2 == 0;
+        const hlbvh::Mesh m = hlbvh::load_mesh(warn ? noisy : clean);
+        if (m.num_triangles() != 1 || m.warnings.empty() != !warn) ++wrong;
+      }
+    });
+  for (std::thread& th : threads) th.join();
+  EXPECT_EQ(wrong.load(), 0);
 }
 
 // What assimp's readers drop with only a log message (a glTF face with an out-of-range index,

@@ -63,6 +63,15 @@ TEST(Render, AHugeSceneIsSeenAndShadedAndOneBeyondFloatRangeIsAnError) {
   EXPECT_GT(brightest, 45) << "lit by the headlight, not black from an overflowed normal";
   EXPECT_THROW((void)render::fit_camera({0, 0, 0}, {3e38f, 3e38f, 0}, 8, 8, std::nullopt, std::nullopt),
                InvalidOption);
+  // A tilted one whose edges' products overflow a float in two components (inf - inf: NaN).
+  const float w[9] = {0, 0, 0, 2e19f, 1, 3e19f, 3e19f, 0, 2e19f};
+  const TriangleMeshView tilted{w, 3, nullptr, 1};
+  const render::Rendered t = render::render(build(tilted), tilted, settings);
+  std::uint8_t lit = 0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x)
+      if (t.image.at(x, y) != render::kBackground) lit = std::max(lit, t.image.at(x, y).r);
+  EXPECT_GT(lit, 45);
 }
 
 TEST(Render, PixelsAgreeWithBruteForce) {

@@ -18,13 +18,20 @@ Point cross(const Point& a, const Point& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 float dot(const Point& a, const Point& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-Point normalised(const Point& a) {
-  const float len = std::sqrt(dot(a, a));
-  if (std::isfinite(len)) return len > 0 ? Point{a[0] / len, a[1] / len, a[2] / len} : Point{0, 0, 0};
-  // The squares overflowed (a scene past ~1e19): scaled by the largest component first.
-  const float m = std::max({std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
-  if (!std::isfinite(m)) return {0, 0, 0};
-  return normalised({a[0] / m, a[1] / m, a[2] / m});
+/// The unit vector along n, or 0 where it has none. In double: the squares of a float vector
+/// past ~1e19 overflow a float (the fitted camera of a large scene went to infinity).
+Point unit(const double (&n)[3]) {
+  const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  if (!(len > 0) || !std::isfinite(len)) return {0, 0, 0};
+  return {static_cast<float>(n[0] / len), static_cast<float>(n[1] / len), static_cast<float>(n[2] / len)};
+}
+Point normalised(const Point& a) { return unit({a[0], a[1], a[2]}); }
+/// Triangle (a, b, c)'s unit normal, or 0 for a degenerate one; in double, where the edges and
+/// products of float coordinates cannot overflow.
+Point unit_normal(const Point& a, const Point& b, const Point& c) {
+  const double u[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+  const double v[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+  return unit({u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]});
 }
 
 // The camera's frame: forward, right and up of unit length.
@@ -124,9 +131,7 @@ Rgb shade(const TriangleMeshView& mesh, const Ray& ray, const RayHit& hit) {
     return Point{mesh.vertices[3 * v], mesh.vertices[3 * v + 1], mesh.vertices[3 * v + 2]};
   };
   const Point a = vertex(0), b = vertex(1), c = vertex(2);
-  Point n = normalised(cross(sub(b, a), sub(c, a)));
-  if (n[0] == 0 && n[1] == 0 && n[2] == 0)  // the cross product overflowed: from unit edges
-    n = normalised(cross(normalised(sub(b, a)), normalised(sub(c, a))));
+  const Point n = unit_normal(a, b, c);
   const Point d = {ray.dir[0], ray.dir[1], ray.dir[2]};
   const float lambert = std::abs(dot(n, d));  // headlight, double-sided
   const auto g = static_cast<std::uint8_t>(std::lround(45.0f + 200.0f * lambert));

@@ -13,10 +13,11 @@ namespace hlbvh {
 struct Mesh {
   std::vector<float> vertices;         ///< x, y, z per vertex
   std::vector<std::uint32_t> indices;  ///< three per triangle
-  /// What the file's reader (assimp) warned of while reading it, one line each (at most 20):
-  /// faces it dropped (a glTF index out of range, an STL facet of four vertices), a file it
-  /// read to an unexpected end. Empty for a clean file; otherwise the mesh may lack part of
-  /// what the file meant to hold. The command-line tools print these to stderr.
+  /// What the file's reader (assimp) warned of while reading it, one line each (at most 20).
+  /// Some concern the geometry: faces it dropped (a glTF index out of range, an STL facet of
+  /// four vertices), a file it read to an unexpected end; then the mesh lacks part of what the
+  /// file meant to hold. Others concern only what the builder does not read (a missing
+  /// material file). Empty for a clean file. The command-line tools print these to stderr.
   std::vector<std::string> warnings;
 
   [[nodiscard]] std::size_t num_vertices() const { return vertices.size() / 3; }
@@ -29,7 +30,7 @@ struct Mesh {
 /// Loads every triangle of the file. Throws InvalidInput with one clear line when the file is
 /// missing, unreadable, not a mesh, holds no triangle, or is a PLY file whose body does not
 /// hold what its header announces. What the reader skipped with a warning is in
-/// Mesh::warnings. Loads from several threads take turns (assimp's logger is process-wide).
+/// Mesh::warnings. Safe to call from several threads at once.
 [[nodiscard]] Mesh load_mesh(const std::string& path);
 
 }  // namespace hlbvh

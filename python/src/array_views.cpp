@@ -266,12 +266,12 @@ Faces import_faces(nb::handle obj, const char* name, Where where) {
 
 namespace {
 
-/// A Python number as a double; an int past float range or a complex number is a TypeError
+/// A Python number as a double; an int past a double's range or a complex number is a TypeError
 /// naming the argument, not nanobind's bare std::bad_cast.
 double real_number(nb::handle v, const char* name) {
   double d = 0;
   if (nb::try_cast<double>(v, d)) return d;
-  throw nb::type_error((std::string(name) + " must be a real number in float range, got " +
+  throw nb::type_error((std::string(name) + " must be a real number that a Python float holds, got " +
                         nb::cast<std::string>(nb::repr(v)).substr(0, 40))
                            .c_str());
 }

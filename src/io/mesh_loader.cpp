@@ -41,52 +41,81 @@ std::string mesh_name(const aiMesh& m, unsigned index) {
   return name;
 }
 
-/// What assimp's readers log while one file loads, warnings and errors, as one-line messages:
-/// the only word of what they leave out (the glTF reader drops faces with out-of-range indices
-/// and the STL reader a facet's fourth vertex, and both load what is left). assimp's logger is
-/// process-wide, so loads take turns while this is attached; an application's own logger is
-/// kept, and gets the messages too.
-class ReaderMessages : public Assimp::LogStream {
- public:
-  static constexpr std::size_t kMaxMessages = 20;
+/// Where assimp's warnings and errors go while this thread reads a file (null otherwise).
+thread_local std::vector<std::string>* t_reader_messages = nullptr;
 
-  ReaderMessages() : lock_(mutex()), created_(Assimp::DefaultLogger::isNullLogger()) {
-    if (created_) Assimp::DefaultLogger::create("", Assimp::Logger::NORMAL, 0);
-    Assimp::DefaultLogger::get()->attachStream(this, kSeverity);
+constexpr std::size_t kMaxReaderMessages = 20;
+
+/// Keeps a message for this thread's load, each once; `m` may carry the DefaultLogger's
+/// "Warn,  T0: " prefix, which goes.
+void add_reader_message(const char* message) {
+  std::vector<std::string>* sink = t_reader_messages;
+  if (sink == nullptr) return;  // another thread's assimp, not a load of ours
+  std::string m = one_line(message);
+  for (const char* level : {"Warn,", "Error,"})
+    if (m.rfind(level, 0) == 0) m.erase(0, std::char_traits<char>::length(level));
+  m.erase(0, m.find_first_not_of(' '));
+  if (m.size() > 1 && m[0] == 'T') {
+    const std::size_t colon = m.find(": ");
+    if (colon != std::string::npos && m.find_first_not_of("0123456789", 1) == colon) m.erase(0, colon + 2);
   }
-  ~ReaderMessages() override {
-    Assimp::DefaultLogger::get()->detachStream(this, kSeverity);  // gives the stream back, undeleted
-    if (created_) Assimp::DefaultLogger::kill();
+  if (m.empty() || sink->size() >= kMaxReaderMessages) return;
+  for (const std::string& seen : *sink)
+    if (seen == m) return;
+  sink->push_back(m);
+}
+
+/// The process's assimp logger where the application installed none: warnings and errors to
+/// the loading thread's sink, the rest nowhere. assimp's own DefaultLogger copies every message
+/// into one buffer shared by all threads, which concurrent loads would race on.
+class ReaderMessageLogger final : public Assimp::Logger {
+ public:
+  bool attachStream(Assimp::LogStream*, unsigned) override { return false; }  // the caller keeps it
+  bool detachStream(Assimp::LogStream*, unsigned) override { return false; }
+
+ protected:
+  void OnDebug(const char*) override {}
+  void OnVerboseDebug(const char*) override {}
+  void OnInfo(const char*) override {}
+  void OnWarn(const char* message) override { add_reader_message(message); }
+  void OnError(const char* message) override { add_reader_message(message); }
+};
+
+/// For an application's own logger: a stream that does the same with what it is given.
+class ReaderMessageStream final : public Assimp::LogStream {
+ public:
+  void write(const char* message) override { add_reader_message(message); }
+};
+
+/// Installs the logger above once, or attaches the stream once to an application's logger
+/// (which then owns it). Installed for good: nothing is attached, detached or killed per load.
+void install_reader_messages() {
+  static std::mutex mutex;
+  static const Assimp::Logger* ours = nullptr;
+  static const Assimp::Logger* attached_to = nullptr;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (Assimp::DefaultLogger::isNullLogger()) {
+    auto* logger = new ReaderMessageLogger;
+    Assimp::DefaultLogger::set(logger);  // assimp owns it
+    ours = logger;
+    return;
   }
+  const Assimp::Logger* logger = Assimp::DefaultLogger::get();
+  if (logger == ours || logger == attached_to) return;
+  Assimp::DefaultLogger::get()->attachStream(new ReaderMessageStream, Assimp::Logger::Warn | Assimp::Logger::Err);
+  attached_to = logger;
+}
+
+/// Collects this thread's assimp warnings and errors into `sink` while it lives.
+class ReaderMessages {
+ public:
+  explicit ReaderMessages(std::vector<std::string>* sink) {
+    install_reader_messages();
+    t_reader_messages = sink;
+  }
+  ~ReaderMessages() { t_reader_messages = nullptr; }
   ReaderMessages(const ReaderMessages&) = delete;
   ReaderMessages& operator=(const ReaderMessages&) = delete;
-
-  /// Messages come as "Warn,  T0: text\n": kept as "text", each once.
-  void write(const char* message) override {
-    std::string m = one_line(message);
-    for (const char* level : {"Warn,", "Error,"})
-      if (m.rfind(level, 0) == 0) m.erase(0, std::char_traits<char>::length(level));
-    m.erase(0, m.find_first_not_of(' '));
-    if (m.size() > 1 && m[0] == 'T') {
-      const std::size_t colon = m.find(": ");
-      if (colon != std::string::npos && m.find_first_not_of("0123456789", 1) == colon) m.erase(0, colon + 2);
-    }
-    if (m.empty() || messages_.size() >= kMaxMessages) return;
-    for (const std::string& seen : messages_)
-      if (seen == m) return;
-    messages_.push_back(m);
-  }
-  std::vector<std::string> take() { return std::move(messages_); }
-
- private:
-  static constexpr unsigned kSeverity = Assimp::Logger::Warn | Assimp::Logger::Err;
-  static std::mutex& mutex() {
-    static std::mutex m;
-    return m;
-  }
-  std::lock_guard<std::mutex> lock_;
-  bool created_;
-  std::vector<std::string> messages_;
 };
 
 void check_face_indices(const std::string& path, const aiMesh& mesh, unsigned m, unsigned f) {
@@ -144,9 +173,8 @@ Mesh load_mesh(const std::string& path) {
   std::vector<std::string> warnings;
   const aiScene* raw = nullptr;
   {
-    ReaderMessages messages;
+    const ReaderMessages collect(&warnings);
     raw = importer.ReadFile(path, 0);
-    warnings = messages.take();
   }
   if (raw == nullptr) {
     fail(path, "not a mesh file or cannot parse it (" + one_line(importer.GetErrorString()) + ")");

@@ -1,6 +1,7 @@
 #include "ply_check.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -36,7 +37,7 @@ std::optional<ScalarType> scalar_type(const std::string& t) {
   if (t == "int" || t == "int32") return ScalarType{4, true, true};
   if (t == "uint" || t == "uint32") return ScalarType{4, false, true};
   if (t == "float" || t == "float32") return ScalarType{4, true, false};
-  if (t == "double" || t == "float64") return ScalarType{8, true, false};
+  if (t == "double" || t == "float64" || t == "double64") return ScalarType{8, true, false};
   return std::nullopt;
 }
 
@@ -73,19 +74,29 @@ std::optional<Header> read_header(const std::string& path) {
   std::string head(kMaxHeader, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<std::size_t>(in.gcount()));
-  if (head.rfind("ply\n", 0) != 0 && head.rfind("ply\r", 0) != 0) return std::nullopt;
+  // assimp's test: the first three bytes, in either case (the rest of the line is ignored).
+  if (head.size() < 3 || std::tolower(static_cast<unsigned char>(head[0])) != 'p' ||
+      std::tolower(static_cast<unsigned char>(head[1])) != 'l' ||
+      std::tolower(static_cast<unsigned char>(head[2])) != 'y')
+    return std::nullopt;
 
   Header h;
   bool has_format = false;
   std::size_t pos = 0;
+  bool first_line = true;
   while (true) {
-    const std::size_t nl = head.find('\n', pos);
-    if (nl == std::string::npos) {
+    // Lines end in \n, \r\n or a lone \r.
+    const std::size_t eol = head.find_first_of("\r\n", pos);
+    if (eol == std::string::npos) {
       fail(path, head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
                                           : "PLY header has no end_header line in its first 1 MiB");
     }
-    std::istringstream words(head.substr(pos, nl - pos));
-    pos = nl + 1;
+    std::istringstream words(head.substr(pos, eol - pos));
+    pos = eol + (head[eol] == '\r' && eol + 1 < head.size() && head[eol + 1] == '\n' ? 2 : 1);
+    if (first_line) {  // the magic's line
+      first_line = false;
+      continue;
+    }
     std::string key;
     words >> key;
     if (key == "end_header") break;  // the whole line's first word: not inside a comment
@@ -137,8 +148,6 @@ std::optional<Header> read_header(const std::string& path) {
   if (!has_format) fail(path, "PLY header has no format line");
   h.body = pos;
   for (const Element& e : h.elements) {
-    if (e.count > 0 && e.props.empty())
-      fail(path, "PLY element '" + e.name + "' has instances but no properties");
     if (e.name != "vertex") continue;
     for (const char* axis : {"x", "y", "z"}) {
       const bool found = std::any_of(e.props.begin(), e.props.end(),
@@ -172,6 +181,9 @@ class BodyReader {
     in_.seekg(static_cast<std::streamoff>(n), std::ios::cur);
     return true;
   }
+
+  /// Bytes not yet skipped or read.
+  [[nodiscard]] std::uint64_t left() const { return left_ + (len_ - pos_); }
 
   /// The next byte, or -1 at the end.
   int get() {
@@ -226,7 +238,8 @@ void walk_binary(const std::string& path, const Header& h, BodyReader& body) {
     if (scalars_only) {
       std::uint64_t per = 0;
       for (const Property& p : e.props) per += p.item.bytes;
-      if (!body.skip(saturating_mul(e.count, per))) truncated(path, e, 0);
+      const std::uint64_t left = body.left();
+      if (!body.skip(saturating_mul(e.count, per))) truncated(path, e, per == 0 ? 0 : left / per);
       continue;
     }
     for (std::uint64_t i = 0; i < e.count; ++i) {
@@ -269,6 +282,7 @@ void walk_ascii(const std::string& path, const Header& h, BodyReader& body, std:
                    " values and the file holds " + std::to_string(body_bytes) + " bytes of data");
   std::string word;
   for (const Element& e : h.elements) {
+    if (e.props.empty()) continue;  // nothing to read
     for (std::uint64_t i = 0; i < e.count; ++i) {
       for (const Property& p : e.props) {
         if (!next_word(body, word)) truncated(path, e, i);
@@ -293,6 +307,12 @@ void check_ply(const std::string& path) {
   std::error_code ec;
   const std::uint64_t size = std::filesystem::file_size(path, ec);
   if (ec) return;  // not a regular file: assimp reports what it can
+  // An element without properties holds nothing, but assimp makes every instance (4e8 of them
+  // took it 9 GB and half a minute); a file can mean no more of them than it has bytes.
+  for (const Element& e : h->elements)
+    if (e.props.empty() && e.count > size)
+      fail(path, "its PLY header announces " + std::to_string(e.count) + " '" + e.name +
+                     "' elements without properties in a file of " + std::to_string(size) + " bytes");
   BodyReader body(path, h->body, size);
   if (h->format == Format::kAscii)
     walk_ascii(path, *h, body, size > h->body ? size - h->body : 0);
