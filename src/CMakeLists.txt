@@ -55,7 +55,7 @@ endif()
 
 # Mesh files through assimp; the CLI, tests and benchmarks use it, the core library does not.
 find_package(assimp REQUIRED)
-add_library(hlbvh_io io/mesh_loader.cpp io/ply_check.cpp)
+add_library(hlbvh_io io/mesh_loader.cpp io/ply_check.cpp io/reader_messages.cpp)
 add_library(hlbvh::hlbvh_io ALIAS hlbvh_io)
 target_link_libraries(hlbvh_io PUBLIC hlbvh PRIVATE assimp::assimp)
 target_compile_options(hlbvh_io PRIVATE -Wall -Wextra)

@@ -4,7 +4,9 @@ find_package(GTest REQUIRED)
 file(GLOB HLBVH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(hlbvh_tests ${HLBVH_TEST_SOURCES})
 target_include_directories(hlbvh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(hlbvh_tests PRIVATE hlbvh hlbvh_io GTest::gtest_main)
+# assimp too: the loader's tests install loggers of an application's own.
+find_package(assimp REQUIRED)
+target_link_libraries(hlbvh_tests PRIVATE hlbvh hlbvh_io assimp::assimp GTest::gtest_main)
 target_compile_options(hlbvh_tests PRIVATE -ffp-contract=off)
 target_compile_definitions(hlbvh_tests PRIVATE
   HLBVH_SCENE_DIR="${PROJECT_SOURCE_DIR}/scenes"

@@ -13,6 +13,10 @@
 #include <thread>
 #include <vector>
 
+#include <assimp/DefaultLogger.hpp>
+#include <assimp/LogStream.hpp>
+#include <assimp/Logger.hpp>
+
 #include "hlbvh/errors.hpp"
 #include "hlbvh/mesh_io.hpp"
 #include "support/shipped_scene.hpp"
@@ -371,6 +375,68 @@ TEST_F(MeshLoader, PlyHeaderVariantsThatAssimpReads) {
   const std::string msg =
       invalid_input_message([&] { (void)hlbvh::load_mesh(write("many.ply", empty_elements + body)); });
   EXPECT_NE(msg.find("without properties"), std::string::npos) << msg;
+}
+
+// Header lines split as assimp splits them: an element after a \f or a \0 is one assimp reads
+// (and makes 4e7 instances of), so the check must see it too. Materials, which a BVH never
+// reads, are bounded as well (200K took assimp 1.1 GB), and the format must be the second line.
+TEST_F(MeshLoader, PlyHeaderIsReadAsAssimpReadsIt) {
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n";
+  const std::string head = ply_header("ascii", 4, 2, kFaceList);
+  for (const char sep : {'\f', '\0'}) {
+    std::string hidden = head;
+    hidden.insert(hidden.find("end_header"), std::string("obj_info x") + sep + "element material 40000000\n");
+    const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(write("h.ply", hidden + body)); });
+    EXPECT_NE(msg.find("materials or elements without properties"), std::string::npos) << int(sep) << ": " << msg;
+  }
+  std::string materials = head;
+  materials.insert(materials.find("end_header"), "element material 200000\nproperty uchar ambient_red\n");
+  std::string many(200000 * 2, ' ');
+  for (std::size_t k = 0; k < 200000; ++k) many[2 * k] = '1';
+  const std::string msg = invalid_input_message([&] { (void)hlbvh::load_mesh(write("mat.ply", materials + body + many)); });
+  EXPECT_NE(msg.find("materials"), std::string::npos) << msg;
+  std::string late_format = head;
+  late_format.insert(4, "comment first\n");
+  EXPECT_NE(invalid_input_message([&] { (void)hlbvh::load_mesh(write("f.ply", late_format + body)); }).find("format"),
+            std::string::npos);
+  // A blank line in a header of lone CRs, which assimp's reader ran past the buffer on.
+  std::string cr = head + body;
+  std::replace(cr.begin(), cr.end(), '\n', '\r');
+  cr.insert(cr.find("element vertex"), "\r");
+  EXPECT_NE(invalid_input_message([&] { (void)hlbvh::load_mesh(write("crcr.ply", cr)); }).find("empty line"),
+            std::string::npos);
+}
+
+// An application's own assimp logging keeps working: a stream it attaches to the logger that
+// a load installed gets assimp's messages, and under a logger of its own the reader's
+// warnings still reach Mesh::warnings, also after it is killed and made again (perhaps at the
+// same address).
+TEST_F(MeshLoader, AnApplicationsAssimpLoggingKeepsWorking) {
+  struct Counter : Assimp::LogStream {
+    explicit Counter(std::atomic<int>* n) : count(n) {}
+    void write(const char*) override { ++*count; }
+    std::atomic<int>* count;
+  };
+  const std::string noisy =
+      write("quad.stl", "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+                        "vertex 1 1 0\nendloop\nendfacet\nendsolid t\n");
+  const unsigned kWarnings = Assimp::Logger::Warn | Assimp::Logger::Err;
+  Assimp::DefaultLogger::kill();  // the null logger, whatever the tests before left
+  (void)hlbvh::load_mesh(noisy);
+  ASSERT_FALSE(Assimp::DefaultLogger::isNullLogger());
+  std::atomic<int> seen{0};
+  ASSERT_TRUE(Assimp::DefaultLogger::get()->attachStream(new Counter(&seen), kWarnings));
+  EXPECT_FALSE(hlbvh::load_mesh(noisy).warnings.empty());
+  EXPECT_GT(seen.load(), 0);
+
+  for (int round = 0; round < 2; ++round) {
+    Assimp::DefaultLogger::create("", Assimp::Logger::NORMAL, 0);
+    std::atomic<int> app{0};
+    Assimp::DefaultLogger::get()->attachStream(new Counter(&app), kWarnings);
+    EXPECT_FALSE(hlbvh::load_mesh(noisy).warnings.empty()) << round;
+    EXPECT_GT(app.load(), 0) << round;
+    Assimp::DefaultLogger::kill();
+  }
 }
 
 TEST_F(MeshLoader, TruncationNamesHowManyElementsTheFileHolds) {

@@ -30,7 +30,10 @@ struct Mesh {
 /// Loads every triangle of the file. Throws InvalidInput with one clear line when the file is
 /// missing, unreadable, not a mesh, holds no triangle, or is a PLY file whose body does not
 /// hold what its header announces. What the reader skipped with a warning is in
-/// Mesh::warnings. Safe to call from several threads at once.
+/// Mesh::warnings. Safe to call from several threads at once; they take turns where the
+/// application installed an assimp logger of its own (assimp's formats every message in one
+/// shared buffer). Where it installed none, the first call installs one (see
+/// src/io/reader_messages.hpp) that passes on every message to the streams attached to it later.
 [[nodiscard]] Mesh load_mesh(const std::string& path);
 
 }  // namespace hlbvh

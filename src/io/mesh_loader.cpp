@@ -1,22 +1,20 @@
 // Loading triangle meshes through assimp: every mesh of the scene merged into one indexed mesh.
 #include "hlbvh/mesh_io.hpp"
 
-#include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
-#include <assimp/LogStream.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
 #include <cstdint>
 #include <filesystem>
 #include <limits>
-#include <mutex>
 #include <string>
 #include <system_error>
 #include <vector>
 
 #include "hlbvh/errors.hpp"
 #include "ply_check.hpp"
+#include "reader_messages.hpp"
 
 namespace hlbvh {
 
@@ -26,97 +24,11 @@ namespace {
   throw InvalidInput("cannot load '" + path + "': " + what);
 }
 
-// assimp's messages can span lines; the contract is one line per error.
-std::string one_line(std::string s) {
-  for (char& c : s) {
-    if (c == '\n' || c == '\r') c = ' ';
-  }
-  while (!s.empty() && s.back() == ' ') s.pop_back();
-  return s;
-}
-
 std::string mesh_name(const aiMesh& m, unsigned index) {
   std::string name = "mesh " + std::to_string(index);
   if (m.mName.length > 0) name += " ('" + std::string(m.mName.C_Str()) + "')";
   return name;
 }
-
-/// Where assimp's warnings and errors go while this thread reads a file (null otherwise).
-thread_local std::vector<std::string>* t_reader_messages = nullptr;
-
-constexpr std::size_t kMaxReaderMessages = 20;
-
-/// Keeps a message for this thread's load, each once; `m` may carry the DefaultLogger's
-/// "Warn,  T0: " prefix, which goes.
-void add_reader_message(const char* message) {
-  std::vector<std::string>* sink = t_reader_messages;
-  if (sink == nullptr) return;  // another thread's assimp, not a load of ours
-  std::string m = one_line(message);
-  for (const char* level : {"Warn,", "Error,"})
-    if (m.rfind(level, 0) == 0) m.erase(0, std::char_traits<char>::length(level));
-  m.erase(0, m.find_first_not_of(' '));
-  if (m.size() > 1 && m[0] == 'T') {
-    const std::size_t colon = m.find(": ");
-    if (colon != std::string::npos && m.find_first_not_of("0123456789", 1) == colon) m.erase(0, colon + 2);
-  }
-  if (m.empty() || sink->size() >= kMaxReaderMessages) return;
-  for (const std::string& seen : *sink)
-    if (seen == m) return;
-  sink->push_back(m);
-}
-
-/// The process's assimp logger where the application installed none: warnings and errors to
-/// the loading thread's sink, the rest nowhere. assimp's own DefaultLogger copies every message
-/// into one buffer shared by all threads, which concurrent loads would race on.
-class ReaderMessageLogger final : public Assimp::Logger {
- public:
-  bool attachStream(Assimp::LogStream*, unsigned) override { return false; }  // the caller keeps it
-  bool detachStream(Assimp::LogStream*, unsigned) override { return false; }
-
- protected:
-  void OnDebug(const char*) override {}
-  void OnVerboseDebug(const char*) override {}
-  void OnInfo(const char*) override {}
-  void OnWarn(const char* message) override { add_reader_message(message); }
-  void OnError(const char* message) override { add_reader_message(message); }
-};
-
-/// For an application's own logger: a stream that does the same with what it is given.
-class ReaderMessageStream final : public Assimp::LogStream {
- public:
-  void write(const char* message) override { add_reader_message(message); }
-};
-
-/// Installs the logger above once, or attaches the stream once to an application's logger
-/// (which then owns it). Installed for good: nothing is attached, detached or killed per load.
-void install_reader_messages() {
-  static std::mutex mutex;
-  static const Assimp::Logger* ours = nullptr;
-  static const Assimp::Logger* attached_to = nullptr;
-  const std::lock_guard<std::mutex> lock(mutex);
-  if (Assimp::DefaultLogger::isNullLogger()) {
-    auto* logger = new ReaderMessageLogger;
-    Assimp::DefaultLogger::set(logger);  // assimp owns it
-    ours = logger;
-    return;
-  }
-  const Assimp::Logger* logger = Assimp::DefaultLogger::get();
-  if (logger == ours || logger == attached_to) return;
-  Assimp::DefaultLogger::get()->attachStream(new ReaderMessageStream, Assimp::Logger::Warn | Assimp::Logger::Err);
-  attached_to = logger;
-}
-
-/// Collects this thread's assimp warnings and errors into `sink` while it lives.
-class ReaderMessages {
- public:
-  explicit ReaderMessages(std::vector<std::string>* sink) {
-    install_reader_messages();
-    t_reader_messages = sink;
-  }
-  ~ReaderMessages() { t_reader_messages = nullptr; }
-  ReaderMessages(const ReaderMessages&) = delete;
-  ReaderMessages& operator=(const ReaderMessages&) = delete;
-};
 
 void check_face_indices(const std::string& path, const aiMesh& mesh, unsigned m, unsigned f) {
   const aiFace& face = mesh.mFaces[f];
@@ -173,11 +85,11 @@ Mesh load_mesh(const std::string& path) {
   std::vector<std::string> warnings;
   const aiScene* raw = nullptr;
   {
-    const ReaderMessages collect(&warnings);
+    const io::ReaderMessages collect(&warnings);
     raw = importer.ReadFile(path, 0);
   }
   if (raw == nullptr) {
-    fail(path, "not a mesh file or cannot parse it (" + one_line(importer.GetErrorString()) + ")");
+    fail(path, "not a mesh file or cannot parse it (" + io::one_line(importer.GetErrorString()) + ")");
   }
   // Some parsers (OBJ) accept any text and return a scene without meshes.
   if (raw->mNumMeshes == 0) fail(path, "the file holds no triangle");
@@ -189,7 +101,7 @@ Mesh load_mesh(const std::string& path) {
                          aiProcess_ValidateDataStructure | aiProcess_SortByPType;
   const aiScene* scene = importer.ApplyPostProcessing(flags);
   if (scene == nullptr) {
-    fail(path, "invalid mesh data (" + one_line(importer.GetErrorString()) + ")");
+    fail(path, "invalid mesh data (" + io::one_line(importer.GetErrorString()) + ")");
   }
 
   // Pass 1: count, so the merged arrays are allocated once.

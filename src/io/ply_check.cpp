@@ -82,25 +82,35 @@ std::optional<Header> read_header(const std::string& path) {
 
   Header h;
   bool has_format = false;
+  // Header lines as assimp's reader splits them (IOStreamBuffer::getNextLine): a line ends at
+  // \r, \n, \0 or \f, and one such character is consumed with it; a line that starts at
+  // another one is skipped through the next \n. Split any other way, a file could show this
+  // check one header and assimp another (an element hidden after a \f).
+  auto is_eol = [](char c) { return c == '\r' || c == '\n' || c == '\0' || c == '\f'; };
+  const std::string no_end = head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
+                                                      : "PLY header has no end_header line in its first 1 MiB";
   std::size_t pos = 0;
-  bool first_line = true;
-  while (true) {
-    // Lines end in \n, \r\n or a lone \r.
-    const std::size_t eol = head.find_first_of("\r\n", pos);
-    if (eol == std::string::npos) {
-      fail(path, head.size() < kMaxHeader ? "PLY header has no end_header line (a truncated file?)"
-                                          : "PLY header has no end_header line in its first 1 MiB");
+  for (int line_no = 0;; ++line_no) {
+    if (pos < head.size() && is_eol(head[pos])) {
+      const std::size_t nl = head.find('\n', pos);
+      if (nl == std::string::npos)
+        fail(path, "PLY header has an empty line with no \\n after it (assimp's reader runs past the file)");
+      pos = nl + 1;
     }
+    std::size_t eol = pos;
+    while (eol < head.size() && !is_eol(head[eol])) ++eol;
+    if (eol >= head.size()) fail(path, no_end);
     std::istringstream words(head.substr(pos, eol - pos));
-    pos = eol + (head[eol] == '\r' && eol + 1 < head.size() && head[eol + 1] == '\n' ? 2 : 1);
-    if (first_line) {  // the magic's line
-      first_line = false;
-      continue;
-    }
+    pos = eol + 1;
+    if (line_no == 0) continue;  // the magic's line
     std::string key;
     words >> key;
-    if (key == "end_header") break;  // the whole line's first word: not inside a comment
-    if (key == "format") {
+    if (line_no == 1 && key != "format") fail(path, "PLY header's second line is not its format line");
+    if (key == "end_header") {
+      if (head[eol] == '\r' && pos < head.size() && head[pos] == '\n') ++pos;  // CRLF: the body follows both
+      break;
+    }
+    if (key == "format" && line_no == 1) {  // assimp reads the format there only
       std::string f;
       words >> f;
       if (f == "ascii")
@@ -307,12 +317,16 @@ void check_ply(const std::string& path) {
   std::error_code ec;
   const std::uint64_t size = std::filesystem::file_size(path, ec);
   if (ec) return;  // not a regular file: assimp reports what it can
-  // An element without properties holds nothing, but assimp makes every instance (4e8 of them
-  // took it 9 GB and half a minute); a file can mean no more of them than it has bytes.
+  // Elements without properties hold nothing and materials nothing a BVH reads, but assimp
+  // makes every instance, a material at ~5.5 KB (200K of either took it 1.1 GB, 4e8 empty ones
+  // 9 GB and half a minute): a real file has a handful.
+  constexpr std::uint64_t kMaxUnread = 1u << 16;
+  std::uint64_t unread = 0;
   for (const Element& e : h->elements)
-    if (e.props.empty() && e.count > size)
-      fail(path, "its PLY header announces " + std::to_string(e.count) + " '" + e.name +
-                     "' elements without properties in a file of " + std::to_string(size) + " bytes");
+    if (e.props.empty() || e.name == "material") unread = saturating_add(unread, e.count);
+  if (unread > kMaxUnread)
+    fail(path, "its PLY header announces " + std::to_string(unread) +
+                   " materials or elements without properties (at most " + std::to_string(kMaxUnread) + " are read)");
   BodyReader body(path, h->body, size);
   if (h->format == Format::kAscii)
     walk_ascii(path, *h, body, size > h->body ? size - h->body : 0);
