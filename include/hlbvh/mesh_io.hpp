@@ -32,8 +32,9 @@ struct Mesh {
 /// hold what its header announces. What the reader skipped with a warning is in
 /// Mesh::warnings. Safe to call from several threads at once; they take turns where the
 /// application installed an assimp logger of its own (assimp's formats every message in one
-/// shared buffer). Where it installed none, the first call installs one (see
-/// src/io/reader_messages.hpp) that passes on every message to the streams attached to it later.
+/// shared buffer). Where it installed none, the first call installs one of hlbvh's for the
+/// rest of the process, which passes every message on to the streams attached to it later, as
+/// assimp's own does (and may be replaced by DefaultLogger::create or kill at any time).
 [[nodiscard]] Mesh load_mesh(const std::string& path);
 
 }  // namespace hlbvh
