@@ -195,6 +195,37 @@ class BodyReader {
   /// Bytes not yet skipped or read.
   [[nodiscard]] std::uint64_t left() const { return left_ + (len_ - pos_); }
 
+  /// Skips the blanks (bytes up to ' ') and then the word after them; false when the body
+  /// ends before a word. A loop over the buffer: the walk of a 70 MB ASCII file took a
+  /// quarter of its load byte by byte.
+  bool skip_word() {
+    while (true) {
+      while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) <= ' ') ++pos_;
+      if (pos_ < len_) break;
+      if (!fill()) return false;
+    }
+    while (true) {
+      while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) > ' ') ++pos_;
+      if (pos_ < len_ || !fill()) return true;
+    }
+  }
+
+  /// Reads the word after the blanks into `word`; false when the body ends before one.
+  bool read_word(std::string& word) {
+    word.clear();
+    while (true) {
+      while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) <= ' ') ++pos_;
+      if (pos_ < len_) break;
+      if (!fill()) return false;
+    }
+    while (true) {
+      const std::uint64_t start = pos_;
+      while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) > ' ') ++pos_;
+      word.append(buf_.data() + start, pos_ - start);
+      if (pos_ < len_ || !fill()) return true;
+    }
+  }
+
   /// The next byte, or -1 at the end.
   int get() {
     if (pos_ == len_ && !fill()) return -1;
@@ -269,17 +300,21 @@ void walk_binary(const std::string& path, const Header& h, BodyReader& body) {
   }
 }
 
-/// Reads the next whitespace-separated word of an ASCII body into `word`; false at the end.
-bool next_word(BodyReader& body, std::string& word) {
-  int c = body.get();
-  while (c >= 0 && c <= ' ') c = body.get();
-  if (c < 0) return false;
-  word.clear();
-  while (c > ' ') {
-    word.push_back(static_cast<char>(c));
-    c = body.get();
+/// An ASCII list's length: digits (the usual form, parsed here: strtod on every face was most
+/// of the walk), or a whole number in any form strtod reads ("3.0").
+std::uint64_t list_length(const std::string& path, const Element& e, std::uint64_t i, const std::string& word) {
+  if (!word.empty() && word.size() <= 15 &&
+      std::all_of(word.begin(), word.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    std::uint64_t n = 0;
+    for (const char c : word) n = 10 * n + static_cast<std::uint64_t>(c - '0');
+    return n;
   }
-  return true;
+  char* end = nullptr;
+  const double n = std::strtod(word.c_str(), &end);
+  if (*end != '\0' || !(n >= 0 && n < 0x1p53 && n == std::floor(n)))
+    fail(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a list length '" + word +
+                   "' that is not a count");
+  return static_cast<std::uint64_t>(n);
 }
 
 void walk_ascii(const std::string& path, const Header& h, BodyReader& body, std::uint64_t body_bytes) {
@@ -295,15 +330,13 @@ void walk_ascii(const std::string& path, const Header& h, BodyReader& body, std:
     if (e.props.empty()) continue;  // nothing to read
     for (std::uint64_t i = 0; i < e.count; ++i) {
       for (const Property& p : e.props) {
-        if (!next_word(body, word)) truncated(path, e, i);
-        if (!p.list) continue;
-        char* end = nullptr;
-        const double n = std::strtod(word.c_str(), &end);
-        if (*end != '\0' || !(n >= 0 && n < 0x1p53 && n == std::floor(n)))
-          fail(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a list length '" + word +
-                         "' that is not a count");
-        for (auto k = static_cast<std::uint64_t>(n); k > 0; --k)
-          if (!next_word(body, word)) truncated(path, e, i);
+        if (!p.list) {
+          if (!body.skip_word()) truncated(path, e, i);
+          continue;
+        }
+        if (!body.read_word(word)) truncated(path, e, i);
+        for (std::uint64_t k = list_length(path, e, i, word); k > 0; --k)
+          if (!body.skip_word()) truncated(path, e, i);
       }
     }
   }
