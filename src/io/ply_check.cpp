@@ -81,7 +81,6 @@ std::optional<Header> read_header(const std::string& path) {
     return std::nullopt;
 
   Header h;
-  bool has_format = false;
   // Header lines as assimp's reader splits them (IOStreamBuffer::getNextLine): a line ends at
   // \r, \n, \0 or \f, and one such character is consumed with it; a line that starts at
   // another one is skipped through the next \n. Split any other way, a file could show this
@@ -110,7 +109,7 @@ std::optional<Header> read_header(const std::string& path) {
       if (head[eol] == '\r' && pos < head.size() && head[pos] == '\n') ++pos;  // CRLF: the body follows both
       break;
     }
-    if (key == "format" && line_no == 1) {  // assimp reads the format there only
+    if (line_no == 1) {  // the format, which assimp reads there only
       std::string f;
       words >> f;
       if (f == "ascii")
@@ -121,7 +120,6 @@ std::optional<Header> read_header(const std::string& path) {
         h.format = Format::kBig;
       else
         fail(path, "unknown PLY format '" + f + "'");
-      has_format = true;
     } else if (key == "element") {
       Element e;
       std::string count;
@@ -155,7 +153,6 @@ std::optional<Header> read_header(const std::string& path) {
       h.elements.back().props.push_back(p);
     }
   }
-  if (!has_format) fail(path, "PLY header has no format line");
   h.body = pos;
   for (const Element& e : h.elements) {
     if (e.name != "vertex") continue;
@@ -195,24 +192,10 @@ class BodyReader {
   /// Bytes not yet skipped or read.
   [[nodiscard]] std::uint64_t left() const { return left_ + (len_ - pos_); }
 
-  /// Skips the blanks (bytes up to ' ') and then the word after them; false when the body
-  /// ends before a word. A loop over the buffer: the walk of a 70 MB ASCII file took a
-  /// quarter of its load byte by byte.
-  bool skip_word() {
-    while (true) {
-      while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) <= ' ') ++pos_;
-      if (pos_ < len_) break;
-      if (!fill()) return false;
-    }
-    while (true) {
-      while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) > ' ') ++pos_;
-      if (pos_ < len_ || !fill()) return true;
-    }
-  }
-
-  /// Reads the word after the blanks into `word`; false when the body ends before one.
-  bool read_word(std::string& word) {
-    word.clear();
+  /// Passes the blanks (bytes up to ' ') and then the word after them, appended to `*word`
+  /// when given; false when the body ends before a word. A loop over the buffer: the walk of a
+  /// 70 MB ASCII file took a quarter of its load byte by byte.
+  bool next_word(std::string* word) {
     while (true) {
       while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) <= ' ') ++pos_;
       if (pos_ < len_) break;
@@ -221,7 +204,7 @@ class BodyReader {
     while (true) {
       const std::uint64_t start = pos_;
       while (pos_ < len_ && static_cast<unsigned char>(buf_[pos_]) > ' ') ++pos_;
-      word.append(buf_.data() + start, pos_ - start);
+      if (word != nullptr) word->append(buf_.data() + start, pos_ - start);
       if (pos_ < len_ || !fill()) return true;
     }
   }
@@ -317,9 +300,10 @@ std::uint64_t list_length(const std::string& path, const Element& e, std::uint64
   return static_cast<std::uint64_t>(n);
 }
 
-void walk_ascii(const std::string& path, const Header& h, BodyReader& body, std::uint64_t body_bytes) {
+void walk_ascii(const std::string& path, const Header& h, BodyReader& body) {
   // Every property needs a word (a list at least its length) and a separator: a body too short
   // for the header's counts fails here at once, however large those counts.
+  const std::uint64_t body_bytes = body.left();
   std::uint64_t words = 0;
   for (const Element& e : h.elements) words = saturating_add(words, saturating_mul(e.count, e.props.size()));
   if (words > 0 && saturating_mul(words, 2) - 1 > body_bytes)
@@ -331,12 +315,13 @@ void walk_ascii(const std::string& path, const Header& h, BodyReader& body, std:
     for (std::uint64_t i = 0; i < e.count; ++i) {
       for (const Property& p : e.props) {
         if (!p.list) {
-          if (!body.skip_word()) truncated(path, e, i);
+          if (!body.next_word(nullptr)) truncated(path, e, i);
           continue;
         }
-        if (!body.read_word(word)) truncated(path, e, i);
+        word.clear();
+        if (!body.next_word(&word)) truncated(path, e, i);
         for (std::uint64_t k = list_length(path, e, i, word); k > 0; --k)
-          if (!body.skip_word()) truncated(path, e, i);
+          if (!body.next_word(nullptr)) truncated(path, e, i);
       }
     }
   }
@@ -362,7 +347,7 @@ void check_ply(const std::string& path) {
                    " materials or elements without properties (at most " + std::to_string(kMaxUnread) + " are read)");
   BodyReader body(path, h->body, size);
   if (h->format == Format::kAscii)
-    walk_ascii(path, *h, body, size > h->body ? size - h->body : 0);
+    walk_ascii(path, *h, body);
   else
     walk_binary(path, *h, body);
 }
