@@ -292,7 +292,11 @@ template <bool kMerge, class Key, class Arena>
     return;
   }
   bool sp = same_point;
-  const std::uint32_t split = bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
+  // A task of distinct codes under a root id of its own is built by build_distinct (without
+  // merging), which finds every split itself: its first split, a binary search, is not needed.
+  const bool distinct = !kMerge && root != core::kInvalid && !sp && end - begin > 1 && codes[begin] != codes[end - 1];
+  const std::uint32_t split =
+      distinct ? begin + 1 : bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   if (split == 0 && root == core::kInvalid) {  // one leaf, linked as a leaf
     make_bottom_node(tv, external, slot, begin, end, split);
     if (records) records->set<Sweep>(cluster, tv.leaf_box<Sweep>(begin, end - begin), end - begin);
