@@ -202,6 +202,37 @@ inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
 #endif
 }
 
+/// The two halves' counts of sort_items_in_cache become their offsets: digit d of the first
+/// half starts after every item of the lower digits, the second half's after the first's.
+/// Four digits at a time on the host (an in-register prefix sum), where the scalar loop over
+/// the digits of a pass of ~100 items cost about as much as the pass's counting (the robot's
+/// in-cache passes have 128 digits for buckets of ~90 items). The arrays have room for
+/// `buckets` rounded up to 4, zeroed past it (zero_counters), so the last group reads zeros.
+inline void halves_offsets(std::uint32_t* first, std::uint32_t* second, std::uint32_t buckets) {
+#if defined(__SSE2__)
+  __m128i sum = _mm_setzero_si128();  // every lane: the items of the digits so far
+  for (std::uint32_t d = 0; d < buckets; d += 4) {
+    const __m128i c0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(first + d));
+    const __m128i c1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(second + d));
+    const __m128i both = _mm_add_epi32(c0, c1);
+    __m128i upto = _mm_add_epi32(both, _mm_slli_si128(both, 4));  // inclusive prefix of the four
+    upto = _mm_add_epi32(upto, _mm_slli_si128(upto, 8));
+    const __m128i start = _mm_add_epi32(sum, _mm_sub_epi32(upto, both));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(first + d), start);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(second + d), _mm_add_epi32(start, c0));
+    sum = _mm_add_epi32(sum, _mm_shuffle_epi32(upto, _MM_SHUFFLE(3, 3, 3, 3)));
+  }
+#else
+  std::uint32_t sum = 0;
+  for (std::uint32_t d = 0; d < buckets; ++d) {
+    const std::uint32_t c0 = first[d], c1 = second[d];
+    first[d] = sum;
+    second[d] = sum + c0;
+    sum += c0 + c1;
+  }
+#endif
+}
+
 /// Sorts a[0, m) ascending in cache, with spare[0, m) as the other buffer, and returns where
 /// the sorted items lie (a or spare: an odd number of passes ends in spare, and copying them
 /// back cost a twelfth of the passes; docs/PERFORMANCE.md, change 103). Insertion for a few
@@ -254,13 +285,7 @@ inline void zero_counters(std::uint32_t* c, std::uint32_t n) {
       ++second[(s[half + j] >> shift) & mask];
     }
     if (m & 1) ++second[(s[m - 1] >> shift) & mask];
-    std::uint32_t sum = 0;
-    for (std::uint32_t d = 0; d < buckets; ++d) {
-      const std::uint32_t c0 = first[d], c1 = second[d];
-      first[d] = sum;
-      second[d] = sum + c0;
-      sum += c0 + c1;
-    }
+    halves_offsets(first, second, buckets);
     #pragma GCC unroll 8
     for (std::uint32_t j = 0; j < half; ++j) {
       const std::uint64_t i0 = s[j], i1 = s[half + j];
