@@ -18,22 +18,10 @@
 
 namespace hlbvh::pipeline::simd_clustering {
 
-namespace {
-
-/// Lane-wise minimum of positions (below 2^31, so signed compares order them), as the SSE pass.
-__m128i lane_min(__m128i a, __m128i b) {
-  const __m128i less = _mm_cmplt_epi32(b, a);
-  return _mm_or_si128(_mm_and_si128(less, b), _mm_andnot_si128(less, a));
-}
-
-}  // namespace
-
 __attribute__((target("avx"))) void find_nearest_wide(const WideItems& it, std::uint32_t n, float inv_scale) {
   static_assert(kTopMergeRadius == 8, "one vector of eight neighbours");
   for (std::uint32_t i = 0; i < n + kTopMergeRadius; ++i) it.best[i] = FLT_MAX;
   const __m256 scale = _mm256_set1_ps(inv_scale);
-  const __m256 int_max = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
-  const __m256i lanes = _mm256_setr_epi32(1, 2, 3, 4, 5, 6, 7, 8);
   for (std::uint32_t i = 0; i + 1 < n; ++i) {
     const std::uint32_t j0 = i + 1;
     __m256 e[3];
@@ -59,12 +47,11 @@ __attribute__((target("avx"))) void find_nearest_wide(const WideItems& it, std::
     __m128 m = _mm_min_ps(_mm256_castps256_ps128(d), _mm256_extractf128_ps(d, 1));
     m = _mm_min_ps(m, _mm_shuffle_ps(m, m, _MM_SHUFFLE(2, 3, 0, 1)));
     m = _mm_min_ps(m, _mm_shuffle_ps(m, m, _MM_SHUFFLE(1, 0, 3, 2)));
-    const __m256 at_min = _mm256_cmp_ps(d, _mm256_set_m128(m, m), _CMP_EQ_OQ);
-    const __m256 pick = _mm256_or_ps(_mm256_and_ps(at_min, _mm256_castsi256_ps(lanes)), _mm256_andnot_ps(at_min, int_max));
-    __m128i p = lane_min(_mm_castps_si128(_mm256_castps256_ps128(pick)), _mm_castps_si128(_mm256_extractf128_ps(pick, 1)));
-    p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(2, 3, 0, 1)));
-    p = lane_min(p, _mm_shuffle_epi32(p, _MM_SHUFFLE(1, 0, 3, 2)));
-    keep_if_nearer(it.best, it.nearest, i, m, i + static_cast<std::uint32_t>(_mm_cvtsi128_si32(p)));
+    // The lanes hold the neighbours in increasing position, so the lowest position at the
+    // minimum is the lowest set bit of the lanes that equal it (one bit more past the eight:
+    // none equals a NaN minimum, which keep_if_nearer then never keeps).
+    const int at_min = _mm256_movemask_ps(_mm256_cmp_ps(d, _mm256_set_m128(m, m), _CMP_EQ_OQ)) | 0x100;
+    keep_if_nearer(it.best, it.nearest, i, m, j0 + static_cast<std::uint32_t>(__builtin_ctz(static_cast<unsigned>(at_min))));
   }
 }
 
