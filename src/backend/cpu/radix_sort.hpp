@@ -177,18 +177,27 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
 }
 
 /// Scatters the items make(0), ..., make(n - 1) stably into dst[0, n) by the digit
-/// (item >> shift) & (2^digit_bits - 1): one most-significant-digit pass. `make` is called twice
-/// per item (counting, then scattering), so it should be cheap. Returns where each digit's
-/// bucket starts in dst (2^digit_bits + 1 entries, the last one n).
-template <class Make>
-std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit_bits, Make make, std::uint64_t* dst) {
+/// (item >> shift) & (2^digit_bits - 1): one most-significant-digit pass. `make` is called
+/// twice per item (counting, then scattering), so it should be cheap. The counting pass reads
+/// digit_at(i) >> digit_shift instead, which must give item i's digit under the same mask: a
+/// shorter form than the whole item, whose parts the compiler cannot drop. Returns where each
+/// digit's bucket starts in dst (2^digit_bits + 1 entries, the last one n).
+template <class Make, class DigitAt = Make>
+std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit_bits, Make make, std::uint64_t* dst,
+                                           DigitAt digit_at, int digit_shift) {
   detail::RadixBlocks blocks(n, digit_bits);
   const std::uint32_t mask = blocks.buckets - 1;
-  blocks.count_digits(shift, mask, make);
+  blocks.count_digits(digit_shift, mask, digit_at);
   std::vector<std::uint32_t> start(blocks.buckets + 1);
   blocks.offsets(start.data());
   blocks.scatter(shift, mask, make, [dst](std::uint32_t k, std::uint64_t it) { dst[k] = it; });
   return start;
+}
+
+/// partition_items counting the digits from the items themselves.
+template <class Make>
+std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit_bits, Make make, std::uint64_t* dst) {
+  return partition_items(n, shift, digit_bits, make, dst, make, shift);
 }
 
 /// Zeroes the counters c[0, n) in place, rounded up to a multiple of 4 (the caller's arrays

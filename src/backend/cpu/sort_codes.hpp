@@ -235,9 +235,11 @@ inline void sort_codes(Buffer<std::uint64_t>& codes, std::uint32_t* order, std::
 
   const int top_bits = std::min(high_bits, detail::kTopDigitBits);
   const int top_shift = 32 + high_bits - top_bits;
+  // The top digit straight from the code: the bits below end_bit that the item's top digit holds.
   sort_buckets(partition_items(
                    n, top_shift, top_bits,
-                   [=](std::uint32_t i) { return ((in[i] >> low_bits) & high_mask) << 32 | i; }, h),
+                   [=](std::uint32_t i) { return ((in[i] >> low_bits) & high_mask) << 32 | i; }, h,
+                   [=](std::uint32_t i) { return in[i]; }, end_bit - top_bits),
                0, top_shift);
   Buffer<std::uint64_t> spare;  // for partitions of long buckets
   while (!long_buckets.empty()) {
