@@ -76,9 +76,12 @@ inline constexpr std::uint32_t kVertexPrefetchAhead = 32;
 /// pays where vertices are scattered (robot prepare 1.59 -> 1.07 ms at 2 threads) and costs
 /// where they follow the triangles (cocoa 1.77 -> 2.02 ms), hence the choice per mesh.
 template <bool kIndexed, std::uint32_t kAhead>
-inline void summarize_triangles(const TriangleSource& src, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
+inline void summarize_triangles(const TriangleSource& source, std::uint32_t b, std::uint32_t e, core::Aabb* boxes,
                                 PrepareSummary<core::SimdSweep::Box>& r) {
   using Sweep = core::SimdSweep;
+  // A local copy: the box stores could alias the caller's source, whose vertex pointer was
+  // reloaded for every triangle.
+  const TriangleSource src = source;
   Sweep::Box box = Sweep::empty(), cbox = Sweep::empty();
   __m128 not_finite = _mm_setzero_ps();
   // From this index on a triangle leaves the loop: the last vertex (no 16-byte load) or out of
