@@ -65,17 +65,19 @@ __attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const co
   const int nb = frame.bins;
   const __m256 sign = _mm256_castsi256_ps(_mm256_setr_epi32(INT32_MIN, INT32_MIN, INT32_MIN, INT32_MIN, 0, 0, 0, 0));
   __m256 even[3 * core::kMaxBins], odd[3 * core::kMaxBins];
-  std::uint32_t count[3 * core::kMaxBins];
+  // Counts per set too: neighbours fall into the same bins, and one array of counts made
+  // every increment wait for the previous item's store.
+  std::uint32_t even_count[3 * core::kMaxBins], odd_count[3 * core::kMaxBins];
   const __m256 empty = _mm256_xor_ps(_mm256_castps128_ps256(_mm_set1_ps(FLT_MAX)), sign);
   const __m256 empty_bin = _mm256_insertf128_ps(empty, _mm_set1_ps(-FLT_MAX), 1);
   for (int i = 0; i < 3 * nb; ++i) {
     even[i] = odd[i] = empty_bin;
-    count[i] = 0;
+    even_count[i] = odd_count[i] = 0;
   }
   // Each axis's bins and counts follow the previous axis's: a cell plus (0, nb, 2 nb) is its
   // slot.
   const __m128i axis_base = _mm_setr_epi32(0, nb, 2 * nb, 0);
-  auto bin_one = [&](__m256* set, std::uint32_t p) __attribute__((target("avx"))) {
+  auto bin_one = [&](__m256* set, std::uint32_t* count, std::uint32_t p) __attribute__((target("avx"))) {
     const std::uint32_t c = perm[p];
     const core::SimdSweep::Box box = core::SimdSweep::load(cluster_box[c]);
     const __m128i cell = core::bin_cells_simd(frame, core::SimdSweep::centroid_point(box).lo);  // bin_indices_of_box
@@ -92,14 +94,14 @@ __attribute__((target("avx"))) void bin_wide(const std::uint32_t* perm, const co
   };
   std::uint32_t p = begin;
   for (; p + stride < end; p += 2 * stride) {
-    bin_one(even, p);
-    bin_one(odd, p + stride);
+    bin_one(even, even_count, p);
+    bin_one(odd, odd_count, p + stride);
   }
-  if (p < end) bin_one(even, p);
+  if (p < end) bin_one(even, even_count, p);
   for (int i = 0; i < 3 * nb; ++i) {
     const __m256 m = _mm256_xor_ps(_mm256_max_ps(odd[i], even[i]), sign);
     const core::SimdSweep::Box box{_mm256_castps256_ps128(m), _mm256_extractf128_ps(m, 1)};
-    bins[i] = {core::SimdSweep::aabb(box), count[i]};
+    bins[i] = {core::SimdSweep::aabb(box), even_count[i] + odd_count[i]};
   }
 }
 
