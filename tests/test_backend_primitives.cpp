@@ -92,6 +92,29 @@ TEST(BackendSort, ThirtyBitKeysMatchStableSort) {
   for (std::uint32_t n : {0u, 1u, 2u, 3u, 100u, 4097u, 65536u, 300001u}) check_sort<std::uint32_t>(n, 30, n + 1);
 }
 
+// The passes over the input split each block of ~32K items into two halves counted and
+// scattered in turn from counters of their own: sizes around the block and half boundaries
+// (odd halves, a last block shorter than the others), neighbours that share a key.
+TEST(BackendSort, BlockHalvesOfEverySizeMatchStableSort) {
+  std::mt19937_64 rng(41);
+  for (std::uint32_t n : {5u, 32767u, 32768u, 32769u, 65537u, 98305u}) {
+    std::vector<std::uint32_t> keys(n);
+    std::uint32_t key = 0;
+    for (auto& k : keys) {
+      if (rng() % 4 == 0) key = static_cast<std::uint32_t>(rng()) & 0x3fffffffu;
+      k = key;
+    }
+    expect_stable_sort(keys, 30, "runs, n=" + std::to_string(n));
+    std::vector<std::uint64_t> wide(n);
+    std::uint64_t w = 0;
+    for (auto& k : wide) {
+      if (rng() % 4 == 0) w = rng() & ((1ull << 63) - 1);
+      k = w;
+    }
+    expect_stable_sort(wide, 63, "wide runs, n=" + std::to_string(n));
+  }
+}
+
 TEST(BackendSort, SixtyThreeBitKeysMatchStableSort) {
   for (std::uint32_t n : {2u, 1000u, 200003u}) check_sort<std::uint64_t>(n, 63, n + 7);
 }

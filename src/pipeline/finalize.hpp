@@ -23,6 +23,15 @@
 #define HLBVH_SIMD_REBASE 1
 #endif
 
+// The walk's steps (LayoutView::visit, assign) inlined into its loops whatever else the
+// translation unit holds: GCC's limit on a unit's growth once left them out of line when other
+// stages' code grew (the robot's finalize +1.2M instructions).
+#if defined(__GNUC__) && !defined(__CUDACC__)
+#define HLBVH_WALK_STEP __attribute__((always_inline))
+#else
+#define HLBVH_WALK_STEP
+#endif
+
 namespace hlbvh::pipeline {
 
 /// The place's dfs of a node inside a collapsed subtree whose root wrote everything.
@@ -88,7 +97,7 @@ struct LayoutView {
 
   /// Gives a child its place. Leaves are written at once, primitives included; blocks after the
   /// walk (copy_blocks).
-  HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
+  HLBVH_WALK_STEP HLBVH_HD void assign(std::uint32_t ref, std::uint32_t dfs, std::uint32_t offset) const {
     if (!core::is_leaf_ref(ref)) {
       place[ref] = {dfs, offset};
       return;
@@ -108,7 +117,7 @@ struct LayoutView {
   /// Writes an inner node (as a leaf if collapsed) and places its children. Returns false when
   /// nothing below needs a visit: a collapsed subtree over one sorted range writes its primitives
   /// at once, so its inside (most of the nodes the emission made) is never walked.
-  HLBVH_HD bool visit(std::uint32_t id) const {
+  HLBVH_WALK_STEP HLBVH_HD bool visit(std::uint32_t id) const {
     if (parallel[id] == kBlockRoot) return false;  // copied whole after the walk
     const NodePlace pl = place[id];
     const std::uint32_t dfs = pl.dfs, offset = pl.offset;

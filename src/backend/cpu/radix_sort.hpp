@@ -27,31 +27,49 @@ namespace hlbvh::cpu {
 namespace detail {
 
 /// The blocks a pass splits n items into, fixed by n so that the result does not depend on the
-/// thread count; each block has its own digit counts (then offsets) in `hist`.
+/// thread count. Each block is two halves, each with its own digit counts (then offsets) in
+/// `hist`, and a block's loop takes an item from each half in turn: neighbouring items often
+/// share a digit (the input follows the mesh), and with one counter per digit each increment
+/// waited for the previous item's store. The halves are rows in item order, so the passes stay
+/// stable.
 struct RadixBlocks {
   std::uint32_t n, count, per_block, buckets;
-  std::vector<std::uint32_t> hist;  // count x buckets, block-major
+  std::vector<std::uint32_t> hist;  // 2 * count rows of `buckets`: block blk's halves are rows 2 blk, 2 blk + 1
 
   RadixBlocks(std::uint32_t items, int digit_bits)
       : n(items),
-        count(std::clamp<std::uint32_t>((items + (1u << 14) - 1) >> 14, 1, 256)),  // blocks of ~16K
+        count(std::clamp<std::uint32_t>((items + (1u << 15) - 1) >> 15, 1, 256)),  // blocks of ~32K, halves of ~16K
         per_block((items + count - 1) / count),
         buckets(1u << digit_bits),
-        hist(static_cast<std::size_t>(count) * buckets, 0u) {}
-  [[nodiscard]] std::uint32_t begin(std::uint32_t blk) const { return blk * per_block; }
+        hist(2 * static_cast<std::size_t>(count) * buckets, 0u) {}
+  [[nodiscard]] std::uint32_t begin(std::uint32_t blk) const { return std::min(n, blk * per_block); }
   [[nodiscard]] std::uint32_t end(std::uint32_t blk) const { return std::min(n, (blk + 1) * per_block); }
-  std::uint32_t* counts(std::uint32_t blk) { return hist.data() + static_cast<std::size_t>(blk) * buckets; }
+  /// Where block blk's second half starts (it holds the odd item).
+  [[nodiscard]] std::uint32_t middle(std::uint32_t blk) const { return begin(blk) + (end(blk) - begin(blk)) / 2; }
+  /// The counts of row r (half r % 2 of block r / 2).
+  std::uint32_t* counts(std::uint32_t r) { return hist.data() + static_cast<std::size_t>(r) * buckets; }
 
-  /// Each block's counts of the digit (item_at(i) >> shift) & mask.
+  /// Calls f(i, row counts) for every item of block blk, the two halves' items in turn.
+  template <class F>
+  void for_halves(std::uint32_t blk, F&& f) {
+    std::uint32_t* h0 = counts(2 * blk);
+    std::uint32_t* h1 = counts(2 * blk + 1);
+    // Locals: the count stores could alias the members and force a reload per item.
+    const std::uint32_t b = begin(blk), m = middle(blk), e = end(blk), half = m - b;
+    #pragma GCC unroll 4
+    for (std::uint32_t j = 0; j < half; ++j) {
+      f(b + j, h0);
+      f(m + j, h1);
+    }
+    if (m + half < e) f(e - 1, h1);
+  }
+
+  /// Each half's counts of the digit (item_at(i) >> shift) & mask.
   template <class ItemAt>
   void count_digits(int shift, std::uint32_t mask, ItemAt item_at) {
     tbb::parallel_for(std::uint32_t{0}, count, [&](std::uint32_t blk) {
-      std::uint32_t* h = counts(blk);
-      std::fill(h, h + buckets, 0u);
-      // A local end: the count stores could alias the members and force a reload per item.
-      const std::uint32_t e = end(blk);
-      #pragma GCC unroll 8
-      for (std::uint32_t i = begin(blk); i < e; ++i) ++h[(item_at(i) >> shift) & mask];
+      std::fill(counts(2 * blk), counts(2 * blk + 2), 0u);
+      for_halves(blk, [&](std::uint32_t i, std::uint32_t* h) { ++h[(item_at(i) >> shift) & mask]; });
     });
   }
   /// The counts become offsets: digit-major, then block, so that the pass is stable. `start`,
@@ -62,8 +80,8 @@ struct RadixBlocks {
   /// eighth of a partition pass (docs/PERFORMANCE.md, change 96).
   void offsets(std::uint32_t* start = nullptr) {
     std::vector<std::uint32_t> base(buckets, 0u);
-    for (std::uint32_t blk = 0; blk < count; ++blk) {
-      const std::uint32_t* h = counts(blk);
+    for (std::uint32_t r = 0; r < 2 * count; ++r) {
+      const std::uint32_t* h = counts(r);
       for (std::uint32_t d = 0; d < buckets; ++d) base[d] += h[d];
     }
     std::uint32_t sum = 0;
@@ -74,8 +92,8 @@ struct RadixBlocks {
       sum += c;
     }
     if (start) start[buckets] = sum;
-    for (std::uint32_t blk = 0; blk < count; ++blk) {
-      std::uint32_t* h = counts(blk);
+    for (std::uint32_t r = 0; r < 2 * count; ++r) {
+      std::uint32_t* h = counts(r);
       for (std::uint32_t d = 0; d < buckets; ++d) {
         const std::uint32_t c = h[d];
         h[d] = base[d];
@@ -83,17 +101,14 @@ struct RadixBlocks {
       }
     }
   }
-  /// Hands every item to store(position, item) at its digit's next offset in its block.
+  /// Hands every item to store(position, item) at its digit's next offset in its half.
   template <class ItemAt, class Store>
   void scatter(int shift, std::uint32_t mask, ItemAt item_at, Store store) {
     tbb::parallel_for(std::uint32_t{0}, count, [&](std::uint32_t blk) {
-      std::uint32_t* off = counts(blk);
-      const std::uint32_t e = end(blk);
-      #pragma GCC unroll 8
-      for (std::uint32_t i = begin(blk); i < e; ++i) {
+      for_halves(blk, [&](std::uint32_t i, std::uint32_t* off) {
         const std::uint64_t it = item_at(i);
         store(off[(it >> shift) & mask]++, it);
-      }
+      });
     });
   }
 };
@@ -123,19 +138,17 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
   std::uint64_t* a = buf_a.data();
   std::vector<std::uint64_t> any(blocks.count, 0u), all(blocks.count, ~0ull);
   tbb::parallel_for(std::uint32_t{0}, blocks.count, [&](std::uint32_t blk) {
-    std::uint32_t* h = blocks.counts(blk);
     std::uint64_t o = 0, x = ~0ull;
     // Locals, not captures: the counter stores could alias them and force a reload per item.
-    const std::uint32_t end = blocks.end(blk);
     const int sh = shift[0];
     const std::uint32_t mk = passes > 0 ? mask[0] : 0u;
-    for (std::uint32_t i = blocks.begin(blk); i < end; ++i) {
+    blocks.for_halves(blk, [&](std::uint32_t i, std::uint32_t* h) {
       const std::uint64_t it = make(i);
       a[i] = it;
       o |= it;
       x &= it;
       ++h[(it >> sh) & mk];
-    }
+    });
     any[blk] = o;
     all[blk] = x;
   });
