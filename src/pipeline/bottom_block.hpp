@@ -62,7 +62,8 @@ inline constexpr std::uint32_t kPrefetchTaskMin = 8;
 /// change 80 its block goes just below the one its thread built before, lines that need no
 /// fetch of their own):
 /// - the last lines of its sorted codes and boxes, its first code and its middle one, where
-///   the binary search for its first split starts: the arrays are a few MB, last walked by
+///   the binary search for its first split starts (in the tasks that still search for it:
+///   build_bottom_block skips it for clusters of distinct codes): the arrays are a few MB, last walked by
 ///   earlier stages (perf put 24% of the block builder's samples on a leaf's box load;
 ///   emit_bottom at 2 threads, p10 of 41 rounds: samurai 3.01 -> 2.75 ms, robot 4.71 -> 4.01);
 /// - for writing, its root's box, subtree and flag: node `root` (a cluster's own id, or, where
@@ -294,6 +295,7 @@ template <bool kMerge, class Key, class Arena>
   bool sp = same_point;
   // A task of distinct codes under a root id of its own is built by build_distinct (without
   // merging), which finds every split itself: its first split, a binary search, is not needed.
+  // (Without an id of its own the root is node split - 1, which needs the split.)
   const bool distinct = !kMerge && root != core::kInvalid && !sp && end - begin > 1 && codes[begin] != codes[end - 1];
   const std::uint32_t split =
       distinct ? begin + 1 : bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);

@@ -72,9 +72,10 @@ struct RadixBlocks {
       for_halves(blk, [&](std::uint32_t i, std::uint32_t* h) { ++h[(item_at(i) >> shift) & mask]; });
     });
   }
-  /// The counts become offsets: digit-major, then block, so that the pass is stable. `start`,
-  /// when given, receives where each digit begins (buckets + 1 entries). Three sweeps along
-  /// the blocks' rows (each digit's total, the totals' prefix, each block's offsets from it)
+  /// The counts become offsets: digit-major, then row (half block) in item order, so that the
+  /// pass is stable. `start`, when given, receives where each digit begins (buckets + 1
+  /// entries). Three sweeps along the rows (each digit's total, the totals' prefix, each row's
+  /// offsets from it)
   /// rather than one walk down the columns, whose counts lie a row apart (8 KB for 11-bit
   /// digits: a cache line each, all in one cache set); that walk, which one thread runs, was an
   /// eighth of a partition pass (docs/PERFORMANCE.md, change 96).
@@ -132,7 +133,7 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
   }
   detail::RadixBlocks blocks(n, digit_bits);
 
-  // Step: the items, the first pass's digit counts per block, and which key bits vary (where
+  // Step: the items, the first pass's digit counts per half block, and which key bits vary (where
   // the OR and the AND of all keys differ), in one pass.
   Buffer<std::uint64_t> buf_a(n, mem);
   std::uint64_t* a = buf_a.data();
@@ -176,7 +177,7 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
     const int p = todo[q];
     const std::uint64_t* in = src;
     auto item_at = [in](std::uint32_t i) { return in[i]; };
-    // Step: the digit counts of this pass per block (the first pass has them), the offsets,
+    // Step: the digit counts of this pass per half block (the first pass has them), the offsets,
     // then the scatter, to the other buffer or, in the last pass, to the caller.
     if (p != 0) blocks.count_digits(shift[p], mask[p], item_at);
     blocks.offsets();
@@ -190,12 +191,12 @@ void radix_sort_items(std::uint32_t n, int bits, Make make, Put put, MemoryCount
 }
 
 /// Scatters the items make(0), ..., make(n - 1) stably into dst[0, n) by the digit
-/// (item >> shift) & (2^digit_bits - 1): one most-significant-digit pass. `make` is called
-/// twice per item (counting, then scattering), so it should be cheap. The counting pass reads
-/// digit_at(i) >> digit_shift instead, which must give item i's digit under the same mask: a
-/// shorter form than the whole item, whose parts the compiler cannot drop. Returns where each
-/// digit's bucket starts in dst (2^digit_bits + 1 entries, the last one n).
-template <class Make, class DigitAt = Make>
+/// (item >> shift) & (2^digit_bits - 1): one most-significant-digit pass. The counting pass
+/// reads digit_at(i) >> digit_shift under the same mask, which must be item i's digit: a
+/// shorter form than the whole item, whose parts the compiler cannot drop; the scatter calls
+/// `make` once per item. Returns where each digit's bucket starts in dst (2^digit_bits + 1
+/// entries, the last one n).
+template <class Make, class DigitAt>
 std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit_bits, Make make, std::uint64_t* dst,
                                            DigitAt digit_at, int digit_shift) {
   detail::RadixBlocks blocks(n, digit_bits);
@@ -207,7 +208,8 @@ std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit
   return start;
 }
 
-/// partition_items counting the digits from the items themselves.
+/// partition_items counting the digits from the items themselves (`make` runs twice per
+/// item, so it should be cheap).
 template <class Make>
 std::vector<std::uint32_t> partition_items(std::uint32_t n, int shift, int digit_bits, Make make, std::uint64_t* dst) {
   return partition_items(n, shift, digit_bits, make, dst, make, shift);
@@ -298,7 +300,8 @@ inline void halves_offsets(std::uint32_t* first, std::uint32_t* second, std::uin
     std::uint64_t* t = dst;
     zero_counters(first, buckets);  // fewer than 4 buckets (a few varying bits): 4 zeroed, inside the arrays
     zero_counters(second, buckets);
-    // Unrolled eight times (here and in the scatter below, and in the blocks' passes): GCC
+    // Unrolled eight times (here and in the scatter below; the blocks' passes four times, two
+    // items an iteration): GCC
     // kept the loops' bounds on the stack and reloaded them every item; the sort of the
     // robot's codes took 3.7 -> 3.0 ms at one thread (docs/PERFORMANCE.md, change 102).
     #pragma GCC unroll 8

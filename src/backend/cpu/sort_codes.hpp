@@ -235,7 +235,7 @@ inline void sort_codes(Buffer<std::uint64_t>& codes, std::uint32_t* order, std::
 
   const int top_bits = std::min(high_bits, detail::kTopDigitBits);
   const int top_shift = 32 + high_bits - top_bits;
-  // The top digit straight from the code: the bits below end_bit that the item's top digit holds.
+  // The count reads the top digit straight from the code: its top_bits bits just below end_bit.
   sort_buckets(partition_items(
                    n, top_shift, top_bits,
                    [=](std::uint32_t i) { return ((in[i] >> low_bits) & high_mask) << 32 | i; }, h,
