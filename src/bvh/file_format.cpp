@@ -14,6 +14,7 @@
 
 #include "hlbvh/errors.hpp"
 #include "hlbvh/file.hpp"
+#include "io/file_errors.hpp"
 
 namespace hlbvh {
 
@@ -127,17 +128,10 @@ void check_layout(const Bvh& bvh, std::uint64_t input_primitives, const std::str
           std::to_string(input_primitives) + " primitives");
 }
 
-/// fopen stops at a NUL, so "a\0b" would name the file "a".
-void check_path(const std::string& path, const char* verb) {
-  if (path.find('\0') != std::string::npos)
-    throw InvalidInput(std::string("cannot ") + verb + " '" + path.substr(0, path.find('\0')) +
-                       "...': the path holds a NUL byte");
-}
-
 }  // namespace
 
 void save_bvh(const Bvh& bvh, const std::string& path) {
-  check_path(path, "write");
+  io::reject_nul_path(path, "write");
   File f(std::fopen(path.c_str(), "wb"));
   if (!f) throw Error("cannot write '" + path + "': " + errno_text());
 
@@ -160,7 +154,7 @@ void save_bvh(const Bvh& bvh, const std::string& path) {
 }
 
 Bvh load_bvh(const std::string& path) {
-  check_path(path, "open");
+  io::reject_nul_path(path, "open");
   const std::string where = "'" + path + "'";
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "hlbvh/errors.hpp"
+#include "file_errors.hpp"
 #include "ply_check.hpp"
 #include "reader_messages.hpp"
 
@@ -20,9 +21,7 @@ namespace hlbvh {
 
 namespace {
 
-[[noreturn]] void fail(const std::string& path, const std::string& what) {
-  throw InvalidInput("cannot load '" + path + "': " + what);
-}
+using io::fail_load;
 
 std::string mesh_name(const aiMesh& m, unsigned index) {
   std::string name = "mesh " + std::to_string(index);
@@ -34,7 +33,7 @@ void check_face_indices(const std::string& path, const aiMesh& mesh, unsigned m,
   const aiFace& face = mesh.mFaces[f];
   for (unsigned k = 0; k < face.mNumIndices; ++k) {
     if (face.mIndices[k] >= mesh.mNumVertices) {
-      fail(path, mesh_name(mesh, m) + ", face " + std::to_string(f) + ": vertex index " +
+      fail_load(path, mesh_name(mesh, m) + ", face " + std::to_string(f) + ": vertex index " +
                      std::to_string(face.mIndices[k]) + " out of range (" +
                      std::to_string(mesh.mNumVertices) + " vertices)");
     }
@@ -45,14 +44,14 @@ void check_indices(const std::string& path, const aiScene& scene) {
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
     const aiMesh& mesh = *scene.mMeshes[m];
     if (mesh.mNumFaces > 0 && mesh.mFaces == nullptr) {
-      fail(path, mesh_name(mesh, m) + ": no faces");
+      fail_load(path, mesh_name(mesh, m) + ": no faces");
     }
     if (mesh.mNumVertices > 0 && mesh.mVertices == nullptr) {
-      fail(path, mesh_name(mesh, m) + ": no vertex positions");
+      fail_load(path, mesh_name(mesh, m) + ": no vertex positions");
     }
     for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
       if (mesh.mFaces[f].mNumIndices > 0 && mesh.mFaces[f].mIndices == nullptr) {
-        fail(path, mesh_name(mesh, m) + ", face " + std::to_string(f) + ": no indices");
+        fail_load(path, mesh_name(mesh, m) + ", face " + std::to_string(f) + ": no indices");
       }
       check_face_indices(path, mesh, m, f);
     }
@@ -62,9 +61,7 @@ void check_indices(const std::string& path, const aiScene& scene) {
 }  // namespace
 
 Mesh load_mesh(const std::string& path) {
-  // The file functions stop at a NUL, so "a\0b" would name the file "a".
-  if (path.find('\0') != std::string::npos)
-    throw InvalidInput("cannot open '" + path.substr(0, path.find('\0')) + "...': the path holds a NUL byte");
+  io::reject_nul_path(path, "open");
   // Checked up front: assimp reports a missing file and an unreadable one alike.
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
@@ -89,10 +86,10 @@ Mesh load_mesh(const std::string& path) {
     raw = importer.ReadFile(path, 0);
   }
   if (raw == nullptr) {
-    fail(path, "not a mesh file or cannot parse it (" + io::one_line(importer.GetErrorString()) + ")");
+    fail_load(path, "not a mesh file or cannot parse it (" + io::one_line(importer.GetErrorString()) + ")");
   }
   // Some parsers (OBJ) accept any text and return a scene without meshes.
-  if (raw->mNumMeshes == 0) fail(path, "the file holds no triangle");
+  if (raw->mNumMeshes == 0) fail_load(path, "the file holds no triangle");
   check_indices(path, *raw);
 
   // No aiProcess_JoinIdenticalVertices: it costs a hash of every vertex and the builder does not
@@ -101,7 +98,7 @@ Mesh load_mesh(const std::string& path) {
                          aiProcess_ValidateDataStructure | aiProcess_SortByPType;
   const aiScene* scene = importer.ApplyPostProcessing(flags);
   if (scene == nullptr) {
-    fail(path, "invalid mesh data (" + io::one_line(importer.GetErrorString()) + ")");
+    fail_load(path, "invalid mesh data (" + io::one_line(importer.GetErrorString()) + ")");
   }
 
   // Pass 1: count, so the merged arrays are allocated once.
@@ -116,9 +113,9 @@ Mesh load_mesh(const std::string& path) {
     total_vertices += mesh.mNumVertices;
     total_triangles += tris;
   }
-  if (total_triangles == 0) fail(path, "the file holds no triangle");
+  if (total_triangles == 0) fail_load(path, "the file holds no triangle");
   if (total_vertices > std::numeric_limits<std::uint32_t>::max()) {
-    fail(path, "more than 2^32-1 vertices");
+    fail_load(path, "more than 2^32-1 vertices");
   }
 
   Mesh out;

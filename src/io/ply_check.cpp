@@ -13,15 +13,11 @@
 #include <system_error>
 #include <vector>
 
-#include "hlbvh/errors.hpp"
+#include "file_errors.hpp"
 
 namespace hlbvh::io {
 
 namespace {
-
-[[noreturn]] void fail(const std::string& path, const std::string& what) {
-  throw InvalidInput("cannot load '" + path + "': " + what);
-}
 
 struct ScalarType {
   std::uint32_t bytes = 0;
@@ -93,18 +89,18 @@ std::optional<Header> read_header(const std::string& path) {
     if (pos < head.size() && is_eol(head[pos])) {
       const std::size_t nl = head.find('\n', pos);
       if (nl == std::string::npos)
-        fail(path, "PLY header has an empty line with no \\n after it (assimp's reader runs past the file)");
+        fail_load(path, "PLY header has an empty line with no \\n after it (assimp's reader runs past the file)");
       pos = nl + 1;
     }
     std::size_t eol = pos;
     while (eol < head.size() && !is_eol(head[eol])) ++eol;
-    if (eol >= head.size()) fail(path, no_end);
+    if (eol >= head.size()) fail_load(path, no_end);
     std::istringstream words(head.substr(pos, eol - pos));
     pos = eol + 1;
     if (line_no == 0) continue;  // the magic's line
     std::string key;
     words >> key;
-    if (line_no == 1 && key != "format") fail(path, "PLY header's second line is not its format line");
+    if (line_no == 1 && key != "format") fail_load(path, "PLY header's second line is not its format line");
     if (key == "end_header") {
       if (head[eol] == '\r' && pos < head.size() && head[pos] == '\n') ++pos;  // CRLF: the body follows both
       break;
@@ -119,7 +115,7 @@ std::optional<Header> read_header(const std::string& path) {
       else if (f == "binary_big_endian")
         h.format = Format::kBig;
       else
-        fail(path, "unknown PLY format '" + f + "'");
+        fail_load(path, "unknown PLY format '" + f + "'");
     } else if (key == "element") {
       Element e;
       std::string count;
@@ -127,10 +123,10 @@ std::optional<Header> read_header(const std::string& path) {
       char* end = nullptr;
       e.count = std::strtoull(count.c_str(), &end, 10);
       if (count.empty() || count[0] == '-' || *end != '\0')
-        fail(path, "PLY element '" + e.name + "' has no count");
+        fail_load(path, "PLY element '" + e.name + "' has no count");
       h.elements.push_back(e);
     } else if (key == "property") {
-      if (h.elements.empty()) fail(path, "PLY property before any element");
+      if (h.elements.empty()) fail_load(path, "PLY property before any element");
       Property p;
       std::string type;
       words >> type;
@@ -139,15 +135,15 @@ std::optional<Header> read_header(const std::string& path) {
         words >> count_type >> item_type >> p.name;
         const auto c = scalar_type(count_type);
         const auto i = scalar_type(item_type);
-        if (!c || !c->integer) fail(path, "PLY list length type '" + count_type + "' is not an integer type");
-        if (!i) fail(path, "unknown PLY property type '" + item_type + "'");
+        if (!c || !c->integer) fail_load(path, "PLY list length type '" + count_type + "' is not an integer type");
+        if (!i) fail_load(path, "unknown PLY property type '" + item_type + "'");
         p.list = true;
         p.count = *c;
         p.item = *i;
       } else {
         words >> p.name;
         const auto t = scalar_type(type);
-        if (!t) fail(path, "unknown PLY property type '" + type + "'");
+        if (!t) fail_load(path, "unknown PLY property type '" + type + "'");
         p.item = *t;
       }
       h.elements.back().props.push_back(p);
@@ -159,7 +155,7 @@ std::optional<Header> read_header(const std::string& path) {
     for (const char* axis : {"x", "y", "z"}) {
       const bool found = std::any_of(e.props.begin(), e.props.end(),
                                      [&](const Property& p) { return !p.list && p.name == axis; });
-      if (!found) fail(path, std::string("PLY vertex element has no '") + axis + "' property");
+      if (!found) fail_load(path, std::string("PLY vertex element has no '") + axis + "' property");
     }
   }
   return h;
@@ -235,7 +231,7 @@ class BodyReader {
 };
 
 [[noreturn]] void truncated(const std::string& path, const Element& e, std::uint64_t done) {
-  fail(path, "truncated: the file ends after " + std::to_string(done) + " of the " + std::to_string(e.count) + " '" +
+  fail_load(path, "truncated: the file ends after " + std::to_string(done) + " of the " + std::to_string(e.count) + " '" +
                  e.name + "' elements its PLY header announces");
 }
 
@@ -275,7 +271,7 @@ void walk_binary(const std::string& path, const Header& h, BodyReader& body) {
         std::int64_t n = 0;
         if (!read_length(body, p.count, big, n)) truncated(path, e, i);
         if (n < 0)
-          fail(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a negative list length (" +
+          fail_load(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a negative list length (" +
                          std::to_string(n) + ")");
         if (!body.skip(static_cast<std::uint64_t>(n) * p.item.bytes)) truncated(path, e, i);
       }
@@ -295,7 +291,7 @@ std::uint64_t list_length(const std::string& path, const Element& e, std::uint64
   char* end = nullptr;
   const double n = std::strtod(word.c_str(), &end);
   if (*end != '\0' || !(n >= 0 && n < 0x1p53 && n == std::floor(n)))
-    fail(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a list length '" + word +
+    fail_load(path, "PLY '" + e.name + "' element " + std::to_string(i) + " has a list length '" + word +
                    "' that is not a count");
   return static_cast<std::uint64_t>(n);
 }
@@ -307,7 +303,7 @@ void walk_ascii(const std::string& path, const Header& h, BodyReader& body) {
   std::uint64_t words = 0;
   for (const Element& e : h.elements) words = saturating_add(words, saturating_mul(e.count, e.props.size()));
   if (words > 0 && saturating_mul(words, 2) - 1 > body_bytes)
-    fail(path, "truncated: its PLY header announces at least " + std::to_string(words) +
+    fail_load(path, "truncated: its PLY header announces at least " + std::to_string(words) +
                    " values and the file holds " + std::to_string(body_bytes) + " bytes of data");
   std::string word;
   for (const Element& e : h.elements) {
@@ -343,7 +339,7 @@ void check_ply(const std::string& path) {
   for (const Element& e : h->elements)
     if (e.props.empty() || e.name == "material") unread = saturating_add(unread, e.count);
   if (unread > kMaxUnread)
-    fail(path, "its PLY header announces " + std::to_string(unread) +
+    fail_load(path, "its PLY header announces " + std::to_string(unread) +
                    " materials or elements without properties (at most " + std::to_string(kMaxUnread) + " are read)");
   BodyReader body(path, h->body, size);
   if (h->format == Format::kAscii)

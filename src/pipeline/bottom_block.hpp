@@ -296,7 +296,7 @@ template <bool kMerge, class Key, class Arena>
   // A task of distinct codes under a root id of its own is built by build_distinct (without
   // merging), which finds every split itself: its first split, a binary search, is not needed.
   // (Without an id of its own the root is node split - 1, which needs the split.)
-  const bool distinct = !kMerge && root != core::kInvalid && !sp && end - begin > 1 && codes[begin] != codes[end - 1];
+  const bool distinct = !kMerge && root != core::kInvalid && !sp && codes[begin] != codes[end - 1];
   const std::uint32_t split =
       distinct ? begin + 1 : bottom_split(codes, ids, boxes, begin, end, tv.cost.max_leaf_size, sp);
   if (split == 0 && root == core::kInvalid) {  // one leaf, linked as a leaf

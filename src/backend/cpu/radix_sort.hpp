@@ -26,12 +26,28 @@ namespace hlbvh::cpu {
 
 namespace detail {
 
+/// Calls f(i, 0) for the items of [b, m) and f(i, 1) for those of [m, e), m = b + (e - b) / 2
+/// (the odd item belongs to the second half), an item of each half in turn and each half in
+/// increasing order. The passes that count or scatter by a digit give each half counters of
+/// its own: neighbouring items often share a digit (the input follows the mesh, Morton order
+/// the space), and with one counter per digit each increment waited for the previous item's
+/// store; two halves make two independent chains, and the order stays stable. Unrolled eight
+/// times: GCC kept the loops' bounds on the stack and reloaded them every item (the sort of
+/// the robot's codes 3.7 -> 3.0 ms at one thread, docs/PERFORMANCE.md, change 102).
+template <class F>
+inline void interleave_halves(std::uint32_t b, std::uint32_t e, F&& f) {
+  const std::uint32_t m = b + (e - b) / 2, half = m - b;
+  #pragma GCC unroll 8
+  for (std::uint32_t j = 0; j < half; ++j) {
+    f(b + j, 0);
+    f(m + j, 1);
+  }
+  if (m + half < e) f(e - 1, 1);
+}
+
 /// The blocks a pass splits n items into, fixed by n so that the result does not depend on the
-/// thread count. Each block is two halves, each with its own digit counts (then offsets) in
-/// `hist`, and a block's loop takes an item from each half in turn: neighbouring items often
-/// share a digit (the input follows the mesh), and with one counter per digit each increment
-/// waited for the previous item's store. The halves are rows in item order, so the passes stay
-/// stable.
+/// thread count. Each block is two halves (interleave_halves), each with its own digit counts
+/// (then offsets) in `hist`: rows in item order, so the passes stay stable.
 struct RadixBlocks {
   std::uint32_t n, count, per_block, buckets;
   std::vector<std::uint32_t> hist;  // 2 * count rows of `buckets`: block blk's halves are rows 2 blk, 2 blk + 1
@@ -44,24 +60,15 @@ struct RadixBlocks {
         hist(2 * static_cast<std::size_t>(count) * buckets, 0u) {}
   [[nodiscard]] std::uint32_t begin(std::uint32_t blk) const { return std::min(n, blk * per_block); }
   [[nodiscard]] std::uint32_t end(std::uint32_t blk) const { return std::min(n, (blk + 1) * per_block); }
-  /// Where block blk's second half starts (it holds the odd item).
-  [[nodiscard]] std::uint32_t middle(std::uint32_t blk) const { return begin(blk) + (end(blk) - begin(blk)) / 2; }
   /// The counts of row r (half r % 2 of block r / 2).
   std::uint32_t* counts(std::uint32_t r) { return hist.data() + static_cast<std::size_t>(r) * buckets; }
 
   /// Calls f(i, row counts) for every item of block blk, the two halves' items in turn.
   template <class F>
   void for_halves(std::uint32_t blk, F&& f) {
-    std::uint32_t* h0 = counts(2 * blk);
-    std::uint32_t* h1 = counts(2 * blk + 1);
     // Locals: the count stores could alias the members and force a reload per item.
-    const std::uint32_t b = begin(blk), m = middle(blk), e = end(blk), half = m - b;
-    #pragma GCC unroll 4
-    for (std::uint32_t j = 0; j < half; ++j) {
-      f(b + j, h0);
-      f(m + j, h1);
-    }
-    if (m + half < e) f(e - 1, h1);
+    std::uint32_t* const rows[2] = {counts(2 * blk), counts(2 * blk + 1)};
+    interleave_halves(begin(blk), end(blk), [&](std::uint32_t i, int side) { f(i, rows[side]); });
   }
 
   /// Each half's counts of the digit (item_at(i) >> shift) & mask.
@@ -263,13 +270,13 @@ inline void halves_offsets(std::uint32_t* first, std::uint32_t* second, std::uin
 /// items, else LSD passes over the bits that vary among them, digits sized to m. Items are
 /// unique when an index rides in the low word, so ascending order is the stable order by key.
 ///
-/// Neighbouring items often share a digit (Morton order follows the mesh), and then each
-/// counter's increment waits for the previous one's store. So each pass counts and scatters
-/// the two halves of its items in one loop, the second half from its own counters and offsets
-/// (after the first half's items of each digit): two independent chains, and the order stays
-/// stable.
-[[nodiscard]] inline const std::uint64_t* sort_items_in_cache(std::uint64_t* a, std::uint64_t* spare,
-                                                              std::uint32_t m) {
+/// Each pass counts and scatters the two halves of its items in turn (interleave_halves), the
+/// second half from its own counters and offsets, after the first half's items of each digit.
+/// Always inlined into the bucket loop, as GCC did until its passes took interleave_halves
+/// (out of line: +0.2% of the robot's instructions).
+[[nodiscard, gnu::always_inline]] inline const std::uint64_t* sort_items_in_cache(std::uint64_t* a,
+                                                                                  std::uint64_t* spare,
+                                                                                  std::uint32_t m) {
   constexpr std::uint32_t kInsertionItems = 16;
   constexpr int kMaxDigit = 11;
   if (m <= kInsertionItems) {
@@ -289,7 +296,6 @@ inline void halves_offsets(std::uint32_t* first, std::uint32_t* second, std::uin
   const int passes = (hi - lo + digit - 1) / digit;
   digit = (hi - lo + passes - 1) / passes;
   const std::uint32_t buckets = 1u << digit, mask = buckets - 1;
-  const std::uint32_t half = m / 2;  // the odd last item belongs to the second half
   std::uint32_t first[1u << kMaxDigit], second[1u << kMaxDigit];
   std::uint64_t* src = a;
   std::uint64_t* dst = spare;
@@ -300,24 +306,12 @@ inline void halves_offsets(std::uint32_t* first, std::uint32_t* second, std::uin
     std::uint64_t* t = dst;
     zero_counters(first, buckets);  // fewer than 4 buckets (a few varying bits): 4 zeroed, inside the arrays
     zero_counters(second, buckets);
-    // Unrolled eight times (here and in the scatter below; the blocks' passes four times, two
-    // items an iteration): GCC
-    // kept the loops' bounds on the stack and reloaded them every item; the sort of the
-    // robot's codes took 3.7 -> 3.0 ms at one thread (docs/PERFORMANCE.md, change 102).
-    #pragma GCC unroll 8
-    for (std::uint32_t j = 0; j < half; ++j) {
-      ++first[(s[j] >> shift) & mask];
-      ++second[(s[half + j] >> shift) & mask];
-    }
-    if (m & 1) ++second[(s[m - 1] >> shift) & mask];
+    detail::interleave_halves(0, m, [&](std::uint32_t j, int side) { ++(side ? second : first)[(s[j] >> shift) & mask]; });
     halves_offsets(first, second, buckets);
-    #pragma GCC unroll 8
-    for (std::uint32_t j = 0; j < half; ++j) {
-      const std::uint64_t i0 = s[j], i1 = s[half + j];
-      t[first[(i0 >> shift) & mask]++] = i0;
-      t[second[(i1 >> shift) & mask]++] = i1;
-    }
-    if (m & 1) t[second[(s[m - 1] >> shift) & mask]++] = s[m - 1];
+    detail::interleave_halves(0, m, [&](std::uint32_t j, int side) {
+      const std::uint64_t it = s[j];
+      t[(side ? second : first)[(it >> shift) & mask]++] = it;
+    });
     std::swap(src, dst);
   }
   return src;
