@@ -6,6 +6,7 @@
 // clustering of top_small.hpp.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 
 #include "core/cpu_features.hpp"
@@ -181,7 +182,8 @@ class TopBlockBuilder {
           tmp_[begin + r++] = c;
         side_cb.add(left, centroid);
       }
-      for (std::uint32_t j = 0; j < r; ++j) v_.perm[begin + l + j] = tmp_[begin + j];
+      // A copy the library vectorizes (GCC left this loop scalar: 8 instructions a cluster).
+      std::copy(tmp_ + begin, tmp_ + begin + r, v_.perm + begin + l);
     });
     return {begin + l, {side_cb.aabb(0), side_cb.aabb(1)}};
   }
