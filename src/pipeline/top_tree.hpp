@@ -14,6 +14,7 @@
 // Host only.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -124,7 +125,8 @@ class TopTreeBuilder {
       }, 1);
     });
     be_.for_each(chunks, [&](std::uint32_t c) {
-      for (std::uint32_t p = begin + c * kChunk, e = chunk_end(c); p < e; ++p) v_.perm[p] = tmp_[p];
+      const std::uint32_t b = begin + c * kChunk;
+      std::copy(tmp_ + b, tmp_ + chunk_end(c), v_.perm + b);  // vectorized, where the loop was not
     }, 1);
     core::SideBounds<Sweep> side;
     for (std::uint32_t c = 0; c < chunks; ++c) {
