@@ -82,10 +82,9 @@ struct RadixBlocks {
   /// The counts become offsets: digit-major, then row (half block) in item order, so that the
   /// pass is stable. `start`, when given, receives where each digit begins (buckets + 1
   /// entries). Three sweeps along the rows (each digit's total, the totals' prefix, each row's
-  /// offsets from it)
-  /// rather than one walk down the columns, whose counts lie a row apart (8 KB for 11-bit
-  /// digits: a cache line each, all in one cache set); that walk, which one thread runs, was an
-  /// eighth of a partition pass (docs/PERFORMANCE.md, change 96).
+  /// offsets from it) rather than one walk down the columns, whose counts lie a row apart (8 KB
+  /// for 11-bit digits: a cache line each, all in one cache set); that walk, which one thread
+  /// runs, was an eighth of a partition pass (docs/PERFORMANCE.md, change 96).
   void offsets(std::uint32_t* start = nullptr) {
     std::vector<std::uint32_t> base(buckets, 0u);
     for (std::uint32_t r = 0; r < 2 * count; ++r) {
